@@ -201,6 +201,10 @@ class Renderer:
         """The current estimate, float64 (height, width, wavelengths): transmittance
         relative to the (unpolarized) source; an ideal polarizer passes ½."""
 
+    def image_f32(self) -> npt.NDArray[np.float32]:
+        """:meth:`image` rounded to float32 (the same values as casting it), without a
+        float64 copy of the film where the integrator allows (analytic)."""
+
     @property
     def wavelengths_nm(self) -> npt.NDArray[np.float64]:
         """The wavelength samples, nm."""

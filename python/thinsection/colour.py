@@ -1,8 +1,9 @@
 """
 Colour pipeline: spectral transmittance -> CIE XYZ -> sRGB, CIELAB and CIEDE2000.
 
-Pure Python (numpy; colour-science, imported on first use) and independent of the Rust
-core. Wavelengths are in **nm** everywhere. Lamps are :mod:`thinsection.illuminants`'s
+Pure Python (numpy; colour-science, imported on first use: only for a lamp other than
+D65, CIELAB and CIEDE2000, so that rendering a D65 image does not pay its import) and
+independent of the Rust core. Wavelengths are in **nm** everywhere. Lamps are :mod:`thinsection.illuminants`'s
 specs; interference colours are in :mod:`thinsection.interference`.
 
 Pipeline (the defaults are summarised in :data:`PIPELINE`):
@@ -20,11 +21,13 @@ Pipeline (the defaults are summarised in :data:`PIPELINE`):
 
 Data sources
 ------------
-- CIE 1931 2° colour-matching functions, 360-830 nm at 1 nm:
-  ``colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]`` (CIE 15:2004,
-  table T.4). Interpolated linearly (exact on integer-nm grids).
-- sRGB: IEC 61966-2-1:1999 via ``colour.XYZ_to_sRGB`` /
-  ``colour.models.eotf_inverse_sRGB``.
+- CIE 1931 2° colour-matching functions, 360-830 nm at 1 nm (CIE 15:2004, table T.4):
+  ``data/cie1931_2deg_cmfs.csv``, a copy of colour-science's
+  ``colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]`` (the tests check they
+  agree). Interpolated linearly (exact on integer-nm grids).
+- sRGB: IEC 61966-2-1:1999, its matrices as the standard rounds them and its encoding
+  curve (the same as ``colour.XYZ_to_sRGB`` / ``colour.models.eotf_inverse_sRGB``,
+  checked by the tests).
 - CAT02: CIE 159:2004, via ``colour.adaptation.chromatic_adaptation_VonKries``.
 - CIEDE2000: Sharma, Wu & Dalal, Color Res. Appl. 30:21 (2005), via
   ``colour.delta_E(..., method="CIE 2000")``.
@@ -81,27 +84,46 @@ def _cs():
     return colour
 
 
+#: The CMF table (see the module's data sources).
+CMFS_FILE = Path(__file__).with_name("data") / "cie1931_2deg_cmfs.csv"
+
+
 @functools.cache
 def _cmfs_table() -> tuple[np.ndarray, np.ndarray]:
-    table = _cs().MSDS_CMFS[CMFS_NAME]
-    wl = np.asarray(table.wavelengths, dtype=float)
-    if (wl[0], wl[-1]) != CMFS_RANGE_NM:
-        raise RuntimeError(f"colour-science's {CMFS_NAME} spans {wl[0]:g}-{wl[-1]:g} nm, "
-                           f"not {CMFS_RANGE_NM[0]:g}-{CMFS_RANGE_NM[1]:g} nm")
-    return wl, np.asarray(table.values, dtype=float)
+    table = np.loadtxt(CMFS_FILE, delimiter=",", comments="#", skiprows=3)
+    wl = table[:, 0]
+    if (wl[0], wl[-1]) != CMFS_RANGE_NM or wl.size != CMFS_RANGE_NM[1] - CMFS_RANGE_NM[0] + 1:
+        raise RuntimeError(f"{CMFS_FILE} spans {wl[0]:g}-{wl[-1]:g} nm in {wl.size} rows, "
+                           f"not {CMFS_RANGE_NM[0]:g}-{CMFS_RANGE_NM[1]:g} nm at 1 nm")
+    return wl, table[:, 1:]
+
+
+#: IEC 61966-2-1:1999: sRGB's white (CIE D65, xy), and its XYZ → linear RGB and RGB → XYZ
+#: matrices as the standard rounds them (4 decimals; colour-science uses the same).
+SRGB_WHITE_XY = (0.3127, 0.3290)
+SRGB_XYZ_TO_RGB = ((3.2406, -1.5372, -0.4986), (-0.9689, 1.8758, 0.0415), (0.0557, -0.2040, 1.0570))
+SRGB_RGB_TO_XYZ = ((0.4124, 0.3576, 0.1805), (0.2126, 0.7152, 0.0722), (0.0193, 0.1192, 0.9505))
 
 
 @functools.cache
 def _srgb() -> SimpleNamespace:
-    cs = _cs()
-    space = cs.RGB_COLOURSPACES["sRGB"]
-    white_xy = np.asarray(space.whitepoint, dtype=float)
+    x, y = SRGB_WHITE_XY
     return SimpleNamespace(
-        white_xy=white_xy,
-        white_xyz=np.asarray(cs.xy_to_XYZ(white_xy), dtype=float),
-        d65_xy=np.asarray(cs.CCS_ILLUMINANTS[CMFS_NAME]["D65"], dtype=float),
-        y_row=np.asarray(space.matrix_RGB_to_XYZ, dtype=float)[1],  # luminance of linear sRGB
+        white_xy=np.array(SRGB_WHITE_XY),
+        white_xyz=np.array([x / y, 1.0, (1.0 - x - y) / y]),
+        d65_xy=np.array(SRGB_WHITE_XY),  # the CIE 1931 D65 white
+        to_rgb=np.array(SRGB_XYZ_TO_RGB),
+        y_row=np.array(SRGB_RGB_TO_XYZ[1]),  # luminance of linear sRGB
     )
+
+
+def _srgb_encode(linear: np.ndarray) -> np.ndarray:
+    """The IEC 61966-2-1 encoding (inverse EOTF): 12.92 L for L ≤ 0.0031308 (negatives
+    included), else 1.055 L^(1/2.4) − 0.055."""
+    out = linear * 12.92
+    curve = linear > 0.0031308
+    out[curve] = 1.055 * linear[curve] ** (1 / 2.4) - 0.055
+    return out
 
 
 # --------------------------------------------------------------------------- #
@@ -248,7 +270,7 @@ def applied_adaptation(illuminant: IlluminantSpec = "D65",
         ``adaptation`` is not a colour-science CAT name (the message lists them), or
         the lamp spec is bad.
     """
-    if adaptation is not None and adaptation not in _cs().CHROMATIC_ADAPTATION_TRANSFORMS:
+    if adaptation not in (None, DEFAULT_ADAPTATION) and adaptation not in _cs().CHROMATIC_ADAPTATION_TRANSFORMS:
         allowed = sorted(_cs().CHROMATIC_ADAPTATION_TRANSFORMS)
         raise ValueError(
             f"unknown chromatic adaptation {adaptation!r}: allowed are {allowed} or None")
@@ -348,16 +370,13 @@ def xyz_to_srgb(xyz, illuminant: IlluminantSpec = "D65", exposure: float = 1.0,
     if clip not in CLIP_METHODS:
         raise ValueError(f"unknown clip method {clip!r}: allowed are {CLIP_METHODS}")
     cat = applied_adaptation(illuminant, adaptation)
-    cs, srgb = _cs(), _srgb()
+    srgb = _srgb()
     x = x * exposure
     if cat is not None:
-        x = cs.adaptation.chromatic_adaptation_VonKries(
+        x = _cs().adaptation.chromatic_adaptation_VonKries(
             x, white_xyz(illuminant, wavelengths_nm), srgb.white_xyz, transform=cat)
-    rgb = cs.XYZ_to_sRGB(x, illuminant=srgb.white_xy,
-                         chromatic_adaptation_transform=None,
-                         apply_cctf_encoding=False)
-    rgb = _clip_linear(np.asarray(rgb, dtype=float), clip)
-    return np.asarray(cs.models.eotf_inverse_sRGB(rgb), dtype=float)
+    rgb = np.asarray(x, dtype=float) @ srgb.to_rgb.T
+    return _srgb_encode(_clip_linear(rgb, clip))
 
 
 def srgb_to_uint8(srgb) -> np.ndarray:

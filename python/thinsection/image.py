@@ -32,6 +32,10 @@ from thinsection import io as _io
 __all__ = ["Image"]
 
 
+#: Spectral values converted to XYZ at a time (a band of rows: 32 MiB of float64).
+_XYZ_BAND_VALUES = 1 << 22
+
+
 class Image:
     """A rendered image: ``.spectral``, ``.wavelengths_nm``, ``.xyz``, ``.srgb``,
     ``.metadata``, ``.partial``, ``.save(path)``; displays itself in Jupyter."""
@@ -106,8 +110,15 @@ class Image:
     def xyz(self) -> np.ndarray:
         """CIE 1931 XYZ (height, width, 3), lamp white Y = 1 (no exposure applied)."""
         if self._xyz is None:
-            self._xyz = _colour.spectral_to_xyz(self._spectral.astype(np.float64), self._wl,
-                                                self._meta["colour"]["illuminant"])
+            # By bands of rows: the float64 copy of the spectra is one band, not the film
+            # (the same values: matmul works row of the image by row).
+            ill = self._meta["colour"]["illuminant"]
+            h = self._spectral.shape[0]
+            step = max(1, _XYZ_BAND_VALUES // max(1, self._spectral[0].size))
+            xyz = np.empty((*self._spectral.shape[:-1], 3))
+            for r in range(0, h, step):
+                xyz[r:r + step] = _colour.spectral_to_xyz(self._spectral[r:r + step].astype(np.float64), self._wl, ill)
+            self._xyz = xyz
             self._xyz.setflags(write=False)
         return self._xyz
 

@@ -234,7 +234,7 @@ def render(
 
 def _finish(scene: Scene, core: Any, settings: Mapping, t0: float, started: _dt.datetime, partial: bool,
             peak_scope: str) -> Image:
-    spectral = np.asarray(core.image(), dtype=np.float32)
+    spectral = core.image_f32()
     wall = time.perf_counter() - t0
     stats = dict(core.stats())
     wl = np.asarray(core.wavelengths_nm, dtype=float)

@@ -501,3 +501,47 @@ def test_as_table_names_lines_and_files(tmp_path, monkeypatch):
 def test_as_table_bad_specs(spec, match):
     with pytest.raises(ValueError, match=match):
         tl.as_table(spec)
+
+
+# --- the package's own copies of colour-science's tables (no import of colour to render) ---
+def test_cmf_table_is_colour_sciences():
+    import colour as cs
+
+    from thinsection.colour import _cmfs_table  # noqa: PLC2701
+
+    table = cs.MSDS_CMFS[tc.CMFS_NAME]
+    wl, values = _cmfs_table()
+    np.testing.assert_array_equal(wl, np.asarray(table.wavelengths, dtype=float))
+    np.testing.assert_array_equal(values, np.asarray(table.values, dtype=float))
+
+
+def test_srgb_constants_and_encoding_are_colour_sciences():
+    import colour as cs
+
+    from thinsection.colour import SRGB_RGB_TO_XYZ, SRGB_WHITE_XY, SRGB_XYZ_TO_RGB
+
+    space = cs.RGB_COLOURSPACES["sRGB"]
+    np.testing.assert_array_equal(np.array(SRGB_XYZ_TO_RGB), space.matrix_XYZ_to_RGB)
+    np.testing.assert_array_equal(np.array(SRGB_RGB_TO_XYZ), space.matrix_RGB_to_XYZ)
+    np.testing.assert_array_equal(np.array(SRGB_WHITE_XY), space.whitepoint)
+    np.testing.assert_array_equal(np.array(SRGB_WHITE_XY), cs.CCS_ILLUMINANTS[tc.CMFS_NAME]["D65"])
+    xyz = np.random.default_rng(3).uniform(-0.2, 1.3, (500, 3))
+    for clip in ("none", "rgb"):
+        ours = tc.xyz_to_srgb(xyz, "D65", clip=clip)
+        rgb = cs.XYZ_to_sRGB(xyz, illuminant=space.whitepoint, chromatic_adaptation_transform=None,
+                             apply_cctf_encoding=False)
+        if clip == "rgb":
+            rgb = np.clip(rgb, 0.0, 1.0)
+        np.testing.assert_allclose(ours, cs.models.eotf_inverse_sRGB(rgb), rtol=0, atol=1e-12)
+
+
+def test_a_d65_render_does_not_import_colour_science():
+    import subprocess
+    import sys
+
+    code = ("import sys; from thinsection.render import render; from thinsection.scene import Scene;"
+            "im = render(Scene.load('examples/quartz-wedge.toml').replace(film={'width': 16, 'height': 8}),"
+            " progress=False); im.srgb; print('colour' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[2])
+    assert out.stdout.strip() == "False", out.stderr

@@ -413,3 +413,58 @@ fn the_order_of_the_minerals_does_not_change_the_rock() {
     b.minerals.reverse();
     assert_eq!(generate(&a, &FILM, "rock").unwrap(), generate(&b, &FILM, "rock").unwrap());
 }
+
+/// The normal-incidence grain path (each grain's Jones matrices traced once with the
+/// stage at 0 and turned for every stage angle, shared by the scenes of a series; a
+/// pixel's grains added once each) against plates: an analytic render of a generated
+/// granite (biaxial, absorbing and optically active grains) at several stage angles, with
+/// a quartz plate in the tube, analyzer in and out, equals at every pixel the mean over
+/// its 3 × 3 points of the plate of the grain under each point, to 1e-10.
+#[test]
+fn rock_renders_equal_the_plates_of_their_grains_at_every_stage_angle() {
+    use thinsection_core::integrator::{render, Method, Settings};
+    let grid = WavelengthGrid { start_nm: 400.0, end_nm: 700.0, samples: 9 };
+    let p = params(granite(), 40.0, 5);
+    let film = Film { width: 40, height: 32, field_of_view_um: 200.0 };
+    let tube = LayerSpec::Crystal { name: String::new(), material: "quartz".into(), thickness_um: 20.0, axis: AxisOrientation { azimuth_deg: 30.0, plunge_deg: 0.0 }, on_stage: false };
+    let (labels, table) = generate(&p, &film, "rock").unwrap();
+    let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p) };
+    let settings = Settings { method: Method::Analytic, rays: 0, seed: 0, all_wavelengths: true, supersample: 3, map_phase: Default::default(), map_memory_limit_bytes: None };
+    let map = thinsection_core::rock::GrainMap::new(labels, table.clone(), 30.0, "rock", |_| Ok((0, Matrix3::identity()))).unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    for (analyzer, stage_deg) in [(Some(90.0), 0.0), (Some(90.0), 37.5), (Some(90.0), 90.0), (None, -12.0)] {
+        let with = |layer: LayerSpec| {
+            let mut layers = mount(Some(layer));
+            layers.push(tube.clone());
+            SceneSpec { stage_deg, analyzer_deg: analyzer, ..ortho(layers, grid.clone(), film.width, film.height, film.field_of_view_um) }
+        };
+        let scene = Scene::new(with(rock.clone())).unwrap();
+        let (image, _) = render(&scene, &settings).unwrap();
+        let mut plates: Vec<Option<Scene>> = (0..table.len()).map(|_| None).collect();
+        let (s, c) = stage_deg.to_radians().sin_cos();
+        let mut worst: f64 = 0.0;
+        for row in 0..film.height {
+            for col in 0..film.width {
+                let mut want = vec![0.0; grid.samples];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        let (u, v) = film.film_point(col, row, (a as f64 + 0.5) / 3.0, (b as f64 + 0.5) / 3.0);
+                        let ray = Optics::Orthoscopic.ray(&film, u, v).unwrap();
+                        let id = map.grain_at(c * ray.x_um + s * ray.y_um, -s * ray.x_um + c * ray.y_um).unwrap() as usize;
+                        seen.insert(id);
+                        let plate = plates[id].get_or_insert_with(|| Scene::new(with(plate_of(&table[id].mineral, table[id].euler_deg))).unwrap());
+                        let mut t = plate.tracer();
+                        for (wl, w) in want.iter_mut().enumerate() {
+                            *w += plate.intensity(&ray, wl, &mut t).unwrap() / 9.0;
+                        }
+                    }
+                }
+                let got = &image.data[(row * film.width + col) as usize * grid.samples..][..grid.samples];
+                worst = want.iter().zip(got).fold(worst, |m, (w, g)| m.max((w - g).abs()));
+            }
+        }
+        assert!(worst < 1e-10, "stage {stage_deg}°, analyzer {analyzer:?}: differs from the plates by {worst}");
+    }
+    let minerals: std::collections::BTreeSet<&str> = seen.iter().map(|&id| table[id].mineral.as_str()).collect();
+    assert!(seen.len() >= 8 && minerals.len() == 4, "the film must show several grains of every mineral: {} of {} grains, {minerals:?}", seen.len(), table.len());
+}

@@ -91,6 +91,19 @@ impl PyRenderer {
         Ok(arr.into_pyarray(py))
     }
 
+    /// [`image`](Self::image) rounded to float32 (the same values as casting it), built
+    /// without a float64 copy of the film where the integrator allows.
+    fn image_f32<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let (scene, renderer, pool) = (&self.scene, &self.renderer, &self.pool);
+        let data = guard_detached(py, || -> Result<_, Error> { Ok(pool.install(|| renderer.image_f32(scene))) })?;
+        let film = scene.film();
+        let arr = guard(|| {
+            Array3::from_shape_vec((film.height as usize, film.width as usize, scene.n_wavelengths()), data)
+                .map_err(|e| Error::Scene(format!("image shape: {e}")))
+        })?;
+        Ok(arr.into_pyarray(py))
+    }
+
     /// Wavelength samples in nm.
     #[getter]
     fn wavelengths_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {

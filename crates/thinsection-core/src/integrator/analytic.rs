@@ -43,17 +43,18 @@ impl Analytic {
         let lit = &self.lit[self.done..self.done + block];
         let w = 1.0 / (n * n) as f64;
         self.data[self.done * l..(self.done + block) * l].par_chunks_mut(l).zip(lit).try_for_each_init(
-            || scene.tracer(),
-            |tracer, (out, &p)| -> Result<()> {
+            || (scene.tracer(), Vec::with_capacity((n * n) as usize)),
+            |(tracer, rays), (out, &p)| -> Result<()> {
                 let (col, row) = (p % film.width, p / film.width);
+                rays.clear();
                 for a in 0..n {
                     for b in 0..n {
                         let (u, v) = film.film_point(col, row, (a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
-                        let Some(ray) = optics.ray(&film, u, v) else { continue };
-                        scene.add_spectrum(&ray, tracer, w, out)?;
+                        rays.extend(optics.ray(&film, u, v));
                     }
                 }
-                Ok(())
+                // A rock at normal incidence: each grain under the pixel added once.
+                scene.add_pixel_spectra(rays, tracer, w, out)
             },
         )?;
         self.done += block;
@@ -67,6 +68,19 @@ impl Analytic {
         let mut img = SpectralImage::new(film.width as usize, film.height as usize, scene.wavelengths_nm.clone());
         for (i, &p) in self.lit[..self.done].iter().enumerate() {
             img.data[p as usize * l..(p as usize + 1) * l].copy_from_slice(&self.data[i * l..(i + 1) * l]);
+        }
+        img
+    }
+
+    /// [`Analytic::image`] as f32, written directly (see [`super::Renderer::image_f32`]).
+    pub fn image_f32(&self, scene: &Scene) -> Vec<f32> {
+        let film = scene.film();
+        let l = self.wavelengths;
+        let mut img = vec![0f32; film.pixels() * l];
+        for (i, &p) in self.lit[..self.done].iter().enumerate() {
+            for (d, &s) in img[p as usize * l..(p as usize + 1) * l].iter_mut().zip(&self.data[i * l..(i + 1) * l]) {
+                *d = s as f32;
+            }
         }
         img
     }

@@ -154,6 +154,16 @@ impl Renderer {
         }
     }
 
+    /// [`Renderer::image`] rounded to f32 (row-major height × width × wavelengths), the
+    /// same values as `image(scene).data` cast to f32. `analytic` writes it from its pixel
+    /// spectra without an f64 copy of the film (half the memory of that copy).
+    pub fn image_f32(&self, scene: &Scene) -> Vec<f32> {
+        match self {
+            Renderer::Analytic(r) => r.image_f32(scene),
+            _ => self.image(scene).data.iter().map(|&x| x as f32).collect(),
+        }
+    }
+
     pub fn stats(&self) -> Stats {
         match self {
             Renderer::Analytic(r) => r.stats(),

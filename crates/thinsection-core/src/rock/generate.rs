@@ -187,6 +187,10 @@ pub fn generate_shared(p: &RockParams, film: &Film, key: &str) -> Result<std::sy
     type Memo = Vec<(RockParams, Film, Arc<(Labels, Vec<Grain>)>)>;
     static MEMO: Mutex<Memo> = Mutex::new(Vec::new());
     const KEEP: usize = 2;
+    // Keyed as `generate` reads the parameters: the minerals by name, in any order.
+    let mut key_params = p.clone();
+    key_params.minerals.sort_by(|a, b| a.name.cmp(&b.name));
+    let p = &key_params;
     let hit = |m: &Memo| m.iter().find(|(q, f, _)| q == p && f == film).map(|(_, _, r)| Arc::clone(r));
     if let Some(r) = hit(&MEMO.lock().unwrap_or_else(|e| e.into_inner())) {
         return Ok(r);

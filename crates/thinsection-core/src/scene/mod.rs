@@ -21,6 +21,7 @@ pub mod format;
 pub mod mineral;
 pub mod specimen;
 pub mod stack;
+mod grain_pixels;
 mod tracing;
 
 pub use tracing::SceneTracer;
@@ -180,6 +181,10 @@ pub struct Scene {
     /// filled on first use by whichever thread meets the grain: the values do not
     /// depend on which); empty for other specimens.
     grain_spectra: Vec<std::sync::OnceLock<Box<[f64]>>>,
+    /// The rock's grains' Jones matrices with the stage at 0, shared by the scenes of a
+    /// stage series (`grain_pixels`); `None` without a rock or with another crystal on
+    /// the stage.
+    grain_jones: Option<std::sync::Arc<grain_pixels::GrainJones>>,
     /// Per wavelength sample, the children of the tube's plates at normal incidence (lab
     /// Jones matrices); empty when the tube holds none.
     tube_children: Vec<Children>,
@@ -391,8 +396,10 @@ impl Scene {
                 _ => None,
             })
             .unwrap_or(0);
+        let grain_jones = (grains > 0 && grain_pixels::stage_shares_grains(&layers)).then(|| grain_pixels::shared_grain_jones(&spec, grains));
         Ok(Scene {
             grain_spectra: (0..grains).map(|_| std::sync::OnceLock::new()).collect(),
+            grain_jones,
             tube_children,
             polars,
             stage_sin_cos: spec.stage_deg.to_radians().sin_cos(),

@@ -96,18 +96,28 @@ impl Scene {
     /// once per scene and grain: each grain is a uniform plate, the same for all its
     /// rays. `None` when `local` is not a rock's grain.
     #[inline]
-    fn grain_spectrum<'a>(&'a self, ray: &FilmRay, local: Option<LocalCrystal>, st: &mut SceneTracer) -> Result<Option<&'a [f64]>> {
+    pub(super) fn grain_spectrum<'a>(&'a self, ray: &FilmRay, local: Option<LocalCrystal>, st: &mut SceneTracer) -> Result<Option<&'a [f64]>> {
         let Some(cell) = local.and_then(|l| l.grain).and_then(|g| self.grain_spectra.get(g as usize)) else { return Ok(None) };
         if let Some(s) = cell.get() {
             return Ok(Some(s));
         }
-        let mut spectrum = vec![0.0; self.wavelengths_nm.len()];
-        for (wl, o) in spectrum.iter_mut().enumerate() {
-            let (entry, delta) = self.normal_entry(ray, local, wl, st)?;
-            *o = entry.intensity(delta);
-        }
+        let shared = match (local.and_then(|l| l.grain), self.grain_map()) {
+            (Some(id), Some(map)) => self.grain_spectrum_shared(map, id, st)?,
+            _ => None,
+        };
+        let spectrum = match shared {
+            Some(s) => s,
+            None => {
+                let mut spectrum = vec![0.0; self.wavelengths_nm.len()];
+                for (wl, o) in spectrum.iter_mut().enumerate() {
+                    let (entry, delta) = self.normal_entry(ray, local, wl, st)?;
+                    *o = entry.intensity(delta);
+                }
+                spectrum.into_boxed_slice()
+            }
+        };
         // Two threads may both compute it: the same values, one is kept.
-        Ok(Some(cell.get_or_init(|| spectrum.into_boxed_slice())))
+        Ok(Some(cell.get_or_init(|| spectrum)))
     }
 
     /// The normal-incidence entry for this ray's specimen crystal at `wl`, and the
@@ -175,6 +185,11 @@ pub struct SceneTracer {
 }
 
 impl SceneTracer {
+    /// The stack tracer (its media and children are overwritten by the next trace).
+    pub(super) fn stack_tracer(&mut self) -> &mut Tracer {
+        &mut self.tracer
+    }
+
     /// Children of the last traced ray.
     pub fn children(&self) -> &Children {
         &self.tracer.children
