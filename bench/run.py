@@ -38,12 +38,13 @@ from pathlib import Path
 import numpy as np
 
 from . import biaxial as bx
+from . import rocks as rk
 from . import startup as su
 from . import suite
 from .measure import cores, cpu_model, cpu_snapshot, log_crossing, log_lerp, other_cpu_cores
 from .worker import render_once
 
-__all__ = ["Config", "main", "run_benchmark", "run_biaxial", "run_startup", "time_to_threshold"]
+__all__ = ["Config", "main", "run_benchmark", "run_biaxial", "run_rocks", "run_startup", "time_to_threshold"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,6 +95,8 @@ class Config:
     biaxial_target_s: float = 1.0
     biaxial_threads: int = 1
     biaxial_film_scale: float = 1.0
+    # Rocks (bench/rocks.py, issue 13): interleaved rounds of fresh processes (0: skipped).
+    rocks_rounds: int = 3
 
     @classmethod
     def full(cls, **kw) -> Config:
@@ -120,6 +123,7 @@ class Config:
             "biaxial_scenes": ("muscovite_bxa", "olivine_optic_axis"),
             "biaxial_integrators": ("analytic",),
             "biaxial_rounds": 3,
+            "rocks_rounds": 0,
             "biaxial_target_s": 0.05,
             "biaxial_film_scale": 0.25,
         }
@@ -534,6 +538,11 @@ def run_benchmark(cfg: Config, out_dir: Path, log: Callable[[str], None] = print
         log("biaxial against uniaxial figures (fresh processes, interleaved)")
         report["biaxial"] = run_biaxial(cfg, log)
         sections["biaxial"] = time.perf_counter() - t_sec
+    if cfg.rocks_rounds > 0:
+        t_sec = time.perf_counter()
+        log("rocks: a 1024² granite, one image, a stage series, memory (fresh processes, interleaved)")
+        report["rocks"] = run_rocks(cfg, log)
+        sections["rocks"] = time.perf_counter() - t_sec
 
     report["load"]["loadavg_after"] = list(os.getloadavg())
     report["load"]["other_cpu_cores"] = other_cpu_cores(snap)
@@ -780,6 +789,7 @@ DEFINITIONS = {
     "paper_900MB": "read as 900 × 10^6 bytes",
     "startup": su.DEFINITION,
     "biaxial": bx.DEFINITION,
+    "rocks": rk.DEFINITION,
 }
 
 
@@ -819,6 +829,14 @@ def run_biaxial(cfg: Config, log: Callable[[str], None] = print) -> dict:
     return out
 
 
+def run_rocks(cfg: Config, log: Callable[[str], None] = print) -> dict:
+    """The rock measurement (:func:`bench.rocks.measure`), with the commit measured."""
+    out = rk.measure(rounds=cfg.rocks_rounds, log=log)
+    out["git_commit"] = _git("rev-parse", "--short", "HEAD")
+    out["git_core_dirty"] = _dirty("crates")
+    return out
+
+
 def _only(part: str, cfg: Config, out: Path) -> dict:
     """bench.json with one section (``startup`` or ``biaxial``) measured again (the rest
     kept as it was)."""
@@ -830,10 +848,14 @@ def _only(part: str, cfg: Config, out: Path) -> dict:
         log("start-up (fresh processes)")
         rep["startup"] = run_startup(cfg.startup_runs, log)
         rep.setdefault("definitions", {})["startup"] = su.DEFINITION
-    else:
+    elif part == "biaxial":
         log("biaxial against uniaxial figures (fresh processes, interleaved)")
         rep["biaxial"] = run_biaxial(cfg, log)
         rep.setdefault("definitions", {})["biaxial"] = bx.DEFINITION
+    elif part == "rocks":
+        log("rocks: a 1024² granite, one image, a stage series, memory (fresh processes, interleaved)")
+        rep["rocks"] = run_rocks(cfg, log)
+        rep.setdefault("definitions", {})["rocks"] = rk.DEFINITION
     rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part == "biaxial" else "")
     rep[part]["machine"] = machine_info()
     rep["targets"] = evaluate_targets(rep)
@@ -854,8 +876,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="regenerate this Markdown file (default: BENCHMARKS.md for a full run, none for --quick)")
     p.add_argument("--from-json", default=None, help="only regenerate the Markdown from an existing bench.json")
     p.add_argument("--mitsuba-variant", default=None, help="Mitsuba variant (default: best working)")
-    p.add_argument("--only", choices=["startup", "biaxial"], default=None,
-                   help="measure only this part (startup: under a minute; biaxial: about two), replace it in"
+    p.add_argument("--only", choices=["startup", "biaxial", "rocks"], default=None,
+                   help="measure only this part (startup: under a minute; biaxial: about two; rocks: about"
+                        " three), replace it in"
                         " DIR/bench.json and regenerate the Markdown from that")
     p.add_argument("--startup-runs", type=int, default=7, help="fresh processes per start-up command (default 7)")
     args = p.parse_args(argv)

@@ -234,3 +234,17 @@ def test_python_m_bench_runs_from_the_repository_root():
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "--only" in proc.stdout and "--quick" in proc.stdout
+
+
+@pytest.mark.slow
+def test_rocks_measures_a_small_granite_and_reports_it():
+    from bench import rocks
+
+    rk = rocks.measure(rounds=1, scene="examples/granite.toml", sides=(32, 64))
+    assert rk["grains_in_field"] > 10
+    assert rk["one_image"]["wall_s"] > rk["one_image"]["core_s"] > 0
+    assert rk["series"]["wall_s"] > 0 and rk["series_ratio"] == rk["series"]["wall_s"] / rk["one_image"]["wall_s"]
+    films = rk["memory"]["films"]
+    assert set(films) == {"32", "64"} and films["64"]["peak_rss_bytes"] > 0
+    text = "\n".join(rocks.markdown(rk))
+    assert text.startswith("## Rocks (issue 13)") and "stage series" in text

@@ -184,8 +184,9 @@ impl GrainMap {
     #[inline]
     pub fn grain_at(&self, x_um: f64, y_um: f64) -> Option<u32> {
         let l = &self.labels;
-        let col = (x_um / l.pixel_um + 0.5 * l.width as f64).floor();
-        let row = (0.5 * l.height as f64 - y_um / l.pixel_um).floor();
+        let col = x_um / l.pixel_um + 0.5 * l.width as f64;
+        let row = 0.5 * l.height as f64 - y_um / l.pixel_um;
+        // On [0, side) truncation is the floor (and needs no call to libm's floor).
         if col >= 0.0 && row >= 0.0 && col < l.width as f64 && row < l.height as f64 {
             Some(l.ids[row as usize * l.width as usize + col as usize])
         } else {
