@@ -28,7 +28,7 @@ fn main() {
         analyzer_deg: Some(90.0),
         stage_deg: 0.0,
         optics: Optics::Conoscopic { model: ConoscopeModel::Microscope, na: 0.85, condenser_na: 0.9 },
-        film: Film { width: 64, height: 48, field_of_view_um: 100.0 },
+        film: Film::new(64, 48, 100.0),
         layers: vec![
             iso("bk7", 1000.0),
             iso("canada_balsam", 10.0),
@@ -47,7 +47,7 @@ fn main() {
     let spec = if wedge {
         let mut s = spec;
         s.optics = Optics::Orthoscopic;
-        s.film = Film { width: 200, height: 50, field_of_view_um: 300.0 };
+        s.film = Film::new(200, 50, 300.0);
         s.layers[2] = LayerSpec::Specimen {
             name: String::new(),
             material: "calcite".into(),

@@ -129,10 +129,21 @@ impl Optics {
         }
     }
 
-    /// Indices (row × width + col) of the pixels that can receive light, in order: every
-    /// pixel in orthoscopy; in conoscopy those whose square touches the aperture circle.
+    /// Indices (row × width + col, in the whole film) of the rendered pixels (those of the
+    /// film's window, if any) that can receive light, in order: every pixel in
+    /// orthoscopy; in conoscopy those whose square touches the aperture circle.
     pub fn lit_pixels(&self, film: &Film) -> Vec<u32> {
-        (0..film.pixels() as u32).filter(|p| self.pixel_receives_light(film, p % film.width, p / film.width)).collect()
+        film.rendered_pixels().filter(|p| self.pixel_receives_light(film, p % film.width, p / film.width)).collect()
+    }
+
+    /// How many pixels of the whole film (window or not) can receive light.
+    pub fn lit_pixel_count(&self, film: &Film) -> u64 {
+        match self {
+            Optics::Orthoscopic => film.pixels() as u64,
+            Optics::Conoscopic { .. } => (0..film.height)
+                .map(|r| (0..film.width).filter(|&c| self.pixel_receives_light(film, c, r)).count() as u64)
+                .sum(),
+        }
     }
 
     /// Whether any part of pixel (col, row) can receive light (conoscopy: its square

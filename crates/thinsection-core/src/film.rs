@@ -12,8 +12,29 @@ pub const MAX_FILM_SIDE: u32 = 8192;
 pub const MAX_FILM_PIXELS: u64 = 1 << 24;
 /// Largest spectral image, pixels × wavelength samples (1 GiB of f64).
 pub const MAX_SPECTRAL_VALUES: u64 = 1 << 27;
+/// Largest side of a film rendered through a window (the window itself keeps the
+/// limits above).
+pub const MAX_WINDOWED_FILM_SIDE: u32 = 1 << 20;
+/// Largest number of pixels of a film rendered through a window: pixel indices (the
+/// random streams) stay 32-bit.
+pub const MAX_WINDOWED_FILM_PIXELS: u64 = 1 << 32;
+
+/// A rectangle of the film, in pixels from its top-left corner (row 0 at the top).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Window {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
 
 /// Film size; for orthoscopy, the field of view across the film's width.
+///
+/// With a `window`, only that rectangle is rendered and the image is the window's size;
+/// the geometry (pixel size, optics, a rock's map) and each pixel's random stream (its
+/// index in the whole film) stay those of the whole film, so a window's pixels equal the
+/// same pixels of the whole render bit for bit. Tiled renders of large films use it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Film {
@@ -21,17 +42,45 @@ pub struct Film {
     pub height: u32,
     /// Width of the field of view in µm (orthoscopic; ignored in conoscopy).
     pub field_of_view_um: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<Window>,
 }
 
 impl Film {
+    /// A film of `width` × `height` pixels, rendered whole.
+    pub const fn new(width: u32, height: u32, field_of_view_um: f64) -> Film {
+        Film { width, height, field_of_view_um, window: None }
+    }
+
     pub fn validate(&self) -> Result<()> {
+        let (max_side, max_pixels) = match self.window {
+            Some(_) => (MAX_WINDOWED_FILM_SIDE, MAX_WINDOWED_FILM_PIXELS),
+            None => (MAX_FILM_SIDE, MAX_FILM_PIXELS),
+        };
         for (name, v) in [("film.width", self.width), ("film.height", self.height)] {
-            if v == 0 || v > MAX_FILM_SIDE {
-                return Err(Error::param(name, v, format!("must be 1-{MAX_FILM_SIDE} pixels")));
+            if v == 0 || v > max_side {
+                return Err(Error::param(name, v, format!("must be 1-{max_side} pixels")));
             }
         }
-        if self.width as u64 * self.height as u64 > MAX_FILM_PIXELS {
-            return Err(Error::param("film size", format!("{}x{}", self.width, self.height), format!("at most {MAX_FILM_PIXELS} pixels")));
+        if self.width as u64 * self.height as u64 > max_pixels {
+            return Err(Error::param("film size", format!("{}x{}", self.width, self.height), format!("at most {max_pixels} pixels")));
+        }
+        if let Some(w) = self.window {
+            for (name, v) in [("film.window_width", w.width), ("film.window_height", w.height)] {
+                if v == 0 || v > MAX_FILM_SIDE {
+                    return Err(Error::param(name, v, format!("must be 1-{MAX_FILM_SIDE} pixels")));
+                }
+            }
+            if w.width as u64 * w.height as u64 > MAX_FILM_PIXELS {
+                return Err(Error::param("film window", format!("{}x{}", w.width, w.height), format!("at most {MAX_FILM_PIXELS} pixels")));
+            }
+            if w.x as u64 + w.width as u64 > self.width as u64 || w.y as u64 + w.height as u64 > self.height as u64 {
+                return Err(Error::param(
+                    "film window",
+                    format!("{}x{} at ({}, {})", w.width, w.height, w.x, w.y),
+                    format!("must lie inside the {}x{} film", self.width, self.height),
+                ));
+            }
         }
         if !(self.field_of_view_um.is_finite() && self.field_of_view_um > 0.0) {
             return Err(Error::param("film.field_of_view_um", self.field_of_view_um, "must be a positive number of µm"));
@@ -39,8 +88,28 @@ impl Film {
         Ok(())
     }
 
+    /// Pixels of the whole film.
     pub fn pixels(&self) -> usize {
         self.width as usize * self.height as usize
+    }
+
+    /// The rectangle rendered: the window, or the whole film.
+    pub fn rendered(&self) -> Window {
+        self.window.unwrap_or(Window { x: 0, y: 0, width: self.width, height: self.height })
+    }
+
+    /// Indices (row × width + col, in the whole film) of the rendered pixels, row by row.
+    pub fn rendered_pixels(&self) -> impl Iterator<Item = u32> + '_ {
+        let w = self.rendered();
+        (w.y..w.y + w.height).flat_map(move |r| (w.x..w.x + w.width).map(move |c| r * self.width + c))
+    }
+
+    /// Position in the rendered image (row-major, the window's width) of whole-film pixel
+    /// index `p`, which must be a rendered pixel.
+    pub fn image_index(&self, p: u32) -> usize {
+        let w = self.rendered();
+        let (col, row) = (p % self.width, p / self.width);
+        (row - w.y) as usize * w.width as usize + (col - w.x) as usize
     }
 
     /// Pixel size in µm (orthoscopic).

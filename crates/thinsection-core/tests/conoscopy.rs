@@ -180,7 +180,7 @@ fn melatope_positions_and_stage_rotation() {
 #[test]
 fn aperture_geometry_is_clean() {
     let spec = calcite_cono(40, WavelengthGrid::new(380.0, 780.0, 9).unwrap(), 70.0, 10.0);
-    let film = Film { width: 40, height: 40, field_of_view_um: 1.0 };
+    let film = Film::new(40, 40, 1.0);
     let optics = spec.optics;
     for method in [Method::Analytic, Method::Coherent, Method::Map] {
         let img = run(&spec, &settings(method, 200_000, 2));

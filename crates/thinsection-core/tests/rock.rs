@@ -29,7 +29,7 @@ fn granite() -> Vec<MineralMode> {
 }
 
 /// A 512² film over 3 mm: the map is 724² pixels of 5.9 µm.
-const FILM: Film = Film { width: 512, height: 512, field_of_view_um: 3000.0 };
+const FILM: Film = Film::new(512, 512, 3000.0);
 
 fn parents(grains: &[Grain]) -> impl Iterator<Item = &Grain> {
     grains.iter().enumerate().filter(|(i, g)| g.parent as usize == *i).map(|(_, g)| g)
@@ -242,7 +242,7 @@ fn a_single_grain_rock_is_the_plate_of_its_orientation() {
         }
     }
     let p = params(modes(&[("diopside", 1.0)]), 1e4, 3);
-    let film = Film { width: 8, height: 8, field_of_view_um: 50.0 };
+    let film = Film::new(8, 8, 50.0);
     let (_, grains) = generate(&p, &film, "rock").unwrap();
     assert_eq!(grains.len(), 1);
     let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p) };
@@ -315,7 +315,7 @@ use thinsection_core::crystal::Tangential;
 /// Crossed-polar intensity (summed over the grid) of the grain `id` of `labels` at
 /// stage angle `stage_deg`, at normal incidence through its first pixel's centre.
 fn grain_intensities(labels: &Labels, table: &[Grain], grid: &WavelengthGrid, stage_deg: f64, ids: &[u32]) -> Vec<f64> {
-    let film = Film { width: 8, height: 8, field_of_view_um: labels.pixel_um * labels.width as f64 };
+    let film = Film::new(8, 8, labels.pixel_um * labels.width as f64);
     let spec = SceneSpec { stage_deg, ..ortho(mount(Some(rock_layer(labels.clone(), table.to_vec()))), grid.clone(), film.width, film.height, film.field_of_view_um) };
     let scene = Scene::new(spec).unwrap();
     let mut tracer = scene.tracer();
@@ -347,7 +347,7 @@ fn every_colourless_inactive_grain_of_a_granite_goes_extinct_within_90_degrees()
             _ => None,
         };
     }
-    let film = Film { width: 128, height: 128, field_of_view_um: 3000.0 };
+    let film = Film::new(128, 128, 3000.0);
     let (labels, table) = generate(&p, &film, "rock").unwrap();
     let present: std::collections::BTreeSet<u32> = labels.ids.iter().copied().collect();
     let ids: Vec<u32> = present.into_iter().filter(|&id| matches!(table[id as usize].mineral.as_str(), "albite" | "orthoclase")).collect();

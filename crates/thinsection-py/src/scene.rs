@@ -150,9 +150,9 @@ impl PySceneFile {
     fn grains<'py>(&self, py: Python<'py>) -> PyResult<Option<(Bound<'py, PyArray2<u32>>, Vec<Bound<'py, PyDict>>)>> {
         let scene = guard(|| self.inner.build())?;
         let Some(map) = scene.grain_map() else { return Ok(None) };
-        let film = scene.film();
-        let ids = scene.grain_ids().unwrap_or_else(|| vec![u32::MAX; film.pixels()]);
-        let ids = Array2::from_shape_vec((film.height as usize, film.width as usize), ids)
+        let w = scene.film().rendered();
+        let ids = scene.grain_ids().unwrap_or_else(|| vec![u32::MAX; w.width as usize * w.height as usize]);
+        let ids = Array2::from_shape_vec((w.height as usize, w.width as usize), ids)
             .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
         let mut table = Vec::with_capacity(map.grains().len());
         for (i, g) in map.grains().iter().enumerate() {
@@ -305,7 +305,7 @@ fn scene_tables() -> Vec<&'static str> {
 /// orthoscopy; in conoscopy those whose square touches the aperture circle.
 #[pyfunction]
 fn lit_mask<'py>(py: Python<'py>, width: u32, height: u32, conoscopic: bool) -> PyResult<Bound<'py, PyArray2<bool>>> {
-    let film = Film { width, height, field_of_view_um: 1.0 };
+    let film = Film::new(width, height, 1.0);
     guard(|| film.validate())?;
     let optics = if conoscopic {
         Optics::Conoscopic { model: ConoscopeModel::Microscope, na: 0.5, condenser_na: 0.99 }

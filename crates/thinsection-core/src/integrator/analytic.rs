@@ -64,9 +64,11 @@ impl Analytic {
     pub fn image(&self, scene: &Scene) -> SpectralImage {
         let film = scene.film();
         let l = self.wavelengths;
-        let mut img = SpectralImage::new(film.width as usize, film.height as usize, scene.wavelengths_nm.clone());
+        let w = film.rendered();
+        let mut img = SpectralImage::new(w.width as usize, w.height as usize, scene.wavelengths_nm.clone());
         for (i, &p) in self.lit[..self.done].iter().enumerate() {
-            img.data[p as usize * l..(p as usize + 1) * l].copy_from_slice(&self.data[i * l..(i + 1) * l]);
+            let k = film.image_index(p);
+            img.data[k * l..(k + 1) * l].copy_from_slice(&self.data[i * l..(i + 1) * l]);
         }
         img
     }

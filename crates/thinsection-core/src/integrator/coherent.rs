@@ -40,7 +40,9 @@ impl Coherent {
         let film = *scene.film();
         let optics = *scene.optics();
         let active = optics.lit_pixels(&film);
-        let n = active.len().max(1) as u64;
+        // Rays per pixel from the whole film's lit pixels, so that a window's pixels (and
+        // their streams, the whole film's pixel indices) are those of the whole render.
+        let n = optics.lit_pixel_count(&film).max(1);
         let spp = lattice_size((settings.rays as f64 / n as f64).round().max(1.0) as u64);
         let g = lattice_generator(spp);
         let shifts = active.iter().map(|&p| Lattice::new(spp, g, &mut rng(settings.seed, p as u64, PURPOSE_SHIFT))).collect();
@@ -115,7 +117,8 @@ impl Coherent {
 
     pub fn image(&self, scene: &Scene) -> SpectralImage {
         let film = scene.film();
-        let mut img = SpectralImage::new(film.width as usize, film.height as usize, scene.wavelengths_nm.clone());
+        let w = film.rendered();
+        let mut img = SpectralImage::new(w.width as usize, w.height as usize, scene.wavelengths_nm.clone());
         let l = self.n_wavelengths;
         for (i, &p) in self.active.iter().enumerate() {
             // Pixels before the cursor have one more sample than the others.
@@ -124,7 +127,8 @@ impl Coherent {
                 continue;
             }
             let scale = 1.0 / count as f64;
-            let dst = &mut img.data[p as usize * l..(p as usize + 1) * l];
+            let k = film.image_index(p);
+            let dst = &mut img.data[k * l..(k + 1) * l];
             for (d, s) in dst.iter_mut().zip(&self.sums[i * l..(i + 1) * l]) {
                 *d = s * scale;
             }

@@ -107,6 +107,11 @@ pub struct InterferenceMap {
 impl InterferenceMap {
     pub fn new(scene: &Scene, settings: &Settings) -> Result<Self> {
         let cells = scene.film().pixels();
+        if scene.film().window.is_some() {
+            // Rays land anywhere on the film (walk-off, conoscopic directions): a window's
+            // cells would not equal those of the whole map.
+            return Err(Error::param("film.window", "given", "the map integrator renders whole films only: use coherent or analytic"));
+        }
         if cells > MAX_CELLS {
             return Err(Error::param("film size", cells, format!("the map integrator handles at most {MAX_CELLS} pixels")));
         }

@@ -440,16 +440,17 @@ impl Scene {
         })
     }
 
-    /// The grain id under each film pixel's centre (row 0 at the top, after the stage
+    /// The grain id under each rendered film pixel's centre (row 0 at the top, after the stage
     /// rotation), `u32::MAX` where there is no grain; `None` unless the specimen is a
     /// rock seen in orthoscopy.
     pub fn grain_ids(&self) -> Option<Vec<u32>> {
         let map = self.grain_map()?;
         let film = &self.spec.film;
         let (s, c) = self.stage_sin_cos;
-        let mut out = Vec::with_capacity(film.pixels());
-        for row in 0..film.height {
-            for col in 0..film.width {
+        let w = film.rendered();
+        let mut out = Vec::with_capacity(w.width as usize * w.height as usize);
+        for row in w.y..w.y + w.height {
+            for col in w.x..w.x + w.width {
                 let (u, v) = film.film_point(col, row, 0.5, 0.5);
                 let ray = self.spec.optics.ray(film, u, v)?;
                 if ray.tangential.tau() != 0.0 {

@@ -38,7 +38,7 @@ pub fn ortho(layers: Vec<LayerSpec>, grid: WavelengthGrid, width: u32, height: u
         analyzer_deg: Some(90.0),
         stage_deg: 0.0,
         optics: Optics::Orthoscopic,
-        film: Film { width, height, field_of_view_um: fov_um },
+        film: Film::new(width, height, fov_um),
         layers,
         minerals: Vec::new(),
     }

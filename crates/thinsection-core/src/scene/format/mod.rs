@@ -17,7 +17,7 @@ pub mod value;
 
 use crate::camera::{ConoscopeModel, Optics};
 use crate::error::{did_you_mean, Error, Result};
-use crate::film::{Film, MAX_FILM_PIXELS, MAX_SPECTRAL_VALUES};
+use crate::film::{Film, Window, MAX_FILM_PIXELS, MAX_FILM_SIDE, MAX_SPECTRAL_VALUES, MAX_WINDOWED_FILM_PIXELS};
 use crate::illuminant::{Illuminant, NAMES as ILLUMINANT_NAMES};
 use crate::integrator::{map, MapPhase, Method, Settings, MAX_RAYS};
 use crate::material::{self, registry};
@@ -341,15 +341,31 @@ pub struct SceneFile {
     pub rock: Option<RockKeys>,
     pub mount: Mount,
     pub plate: Vec<PlateKeys>,
+    #[serde(serialize_with = "film_keys")]
     pub film: Film,
     pub render: RenderKeys,
     pub display: Display,
     /// The lamp itself (a file's table read in).
     #[serde(skip)]
     pub lamp: Illuminant,
-    /// Pixels that can receive light ([`Optics::lit_pixels`]).
+    /// Pixels of the whole film that can receive light ([`Optics::lit_pixel_count`]).
     #[serde(skip)]
     pub lit_pixels: u64,
+}
+
+/// `[film]` as the file writes it: the window as `window_*` keys.
+fn film_keys<S: serde::Serializer>(f: &Film, s: S) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(None)?;
+    m.serialize_entry("width", &f.width)?;
+    m.serialize_entry("height", &f.height)?;
+    m.serialize_entry("field_of_view_um", &f.field_of_view_um)?;
+    if let Some(w) = f.window {
+        for (k, v) in [("window_x", w.x), ("window_y", w.y), ("window_width", w.width), ("window_height", w.height)] {
+            m.serialize_entry(k, &v)?;
+        }
+    }
+    m.end()
 }
 
 // --- reading --------------------------------------------------------------------------
@@ -1518,10 +1534,39 @@ impl SceneFile {
         // [film]
         let t = Tab::table(top, "film", &empty)?;
         t.check_schema_keys()?;
-        let film = Film { width: t.u("width")? as u32, height: t.u("height")? as u32, field_of_view_um: t.f("field_of_view_um")? };
-        let px = film.width as u64 * film.height as u64;
+        let mut film = Film::new(t.u("width")? as u32, t.u("height")? as u32, t.f("field_of_view_um")?);
+        let window_keys = ["window_x", "window_y", "window_width", "window_height"];
+        let given: Vec<&str> = window_keys.iter().copied().filter(|k| t.given(k).is_some()).collect();
+        if !given.is_empty() {
+            if given.len() < window_keys.len() {
+                let missing: Vec<&str> = window_keys.iter().copied().filter(|k| !given.contains(k)).collect();
+                return Err(key_err("film", None, format!("a window needs all of {}: {} missing", window_keys.join(", "), missing.join(", "))));
+            }
+            let w = Window { x: t.u("window_x")? as u32, y: t.u("window_y")? as u32, width: t.u("window_width")? as u32, height: t.u("window_height")? as u32 };
+            if w.x as u64 + w.width as u64 > film.width as u64 || w.y as u64 + w.height as u64 > film.height as u64 {
+                return Err(key_err(
+                    "film",
+                    None,
+                    format!("the window {} × {} at ({}, {}) does not lie inside the {} × {} film", w.width, w.height, w.x, w.y, film.width, film.height),
+                ));
+            }
+            film.window = Some(w);
+        } else {
+            for (k, v) in [("width", film.width), ("height", film.height)] {
+                if v > MAX_FILM_SIDE {
+                    return Err(key_err(t.key_path(k), Some(&Value::Int(v as i128)), format!("more than {MAX_FILM_SIDE} pixels needs a window (window_x, window_y, window_width, window_height)")));
+                }
+            }
+        }
+        let full = film.width as u64 * film.height as u64;
+        if film.window.is_some() && full > MAX_WINDOWED_FILM_PIXELS {
+            return Err(key_err("film", None, format!("{} × {} = {full} pixels is too many (at most {})", film.width, film.height, schema::show_count(MAX_WINDOWED_FILM_PIXELS))));
+        }
+        // Memory limits apply to what is rendered: the window, or the whole film.
+        let rendered = film.rendered();
+        let px = rendered.width as u64 * rendered.height as u64;
         if px > MAX_FILM_PIXELS {
-            return Err(key_err("film", None, format!("{} × {} = {px} pixels is too many (at most {MAX_FILM_PIXELS})", film.width, film.height)));
+            return Err(key_err("film", None, format!("{} × {} = {px} pixels is too many (at most {MAX_FILM_PIXELS})", rendered.width, rendered.height)));
         }
         if let Some(r) = rock.as_ref().filter(|r| r.map.is_none()) {
             // The map covers the field at every stage angle: its size and grain count.
@@ -1534,7 +1579,7 @@ impl SceneFile {
             return Err(key_err(
                 "film",
                 None,
-                format!("{} × {} pixels × {samples} wavelengths would need {gib:.1} GiB (at most {MAX_SPECTRAL_VALUES} values); use fewer pixels or wavelength samples", film.width, film.height),
+                format!("{} × {} pixels × {samples} wavelengths would need {gib:.1} GiB (at most {MAX_SPECTRAL_VALUES} values); use fewer pixels or wavelength samples", rendered.width, rendered.height),
             ));
         }
 
@@ -1567,12 +1612,15 @@ impl SceneFile {
             if samples as usize > map::MAX_WAVELENGTHS {
                 return Err(key_err("wavelengths.samples", Some(&Value::Int(samples as i128)), format!("the map integrator handles at most {} wavelength samples", map::MAX_WAVELENGTHS)));
             }
+            if film.window.is_some() {
+                return Err(key_err("render.method", Some(&Value::Str("map".into())), "renders whole films only, not a film window: use coherent or analytic"));
+            }
             if px as usize > map::MAX_CELLS {
                 return Err(key_err("film", None, format!("{} × {} = {px} pixels: the map integrator handles at most {}", film.width, film.height, map::MAX_CELLS)));
             }
         }
         let optics = optics_of(&microscope);
-        let lit_pixels = if optics.is_conoscopic() { optics.lit_pixels(&film).len() as u64 } else { px };
+        let lit_pixels = optics.lit_pixel_count(&film);
         if let Some(rpp) = rays_per_pixel {
             let total = rpp as u128 * lit_pixels.max(1) as u128;
             if total > MAX_RAYS as u128 {

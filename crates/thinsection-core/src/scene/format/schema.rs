@@ -3,7 +3,7 @@
 //! documentation (`docs/scene-format.md`) is tested against it.
 
 use super::value::show_number;
-use crate::film::MAX_FILM_SIDE;
+use crate::film::{MAX_FILM_SIDE, MAX_WINDOWED_FILM_SIDE};
 use crate::integrator::{MAX_RAYS, MAX_RAYS_PER_PIXEL, MAX_SUPERSAMPLE, MAX_THREADS};
 use crate::scene::mineral::{DEFAULT_BG, MAX_BAND_NM, MAX_BG, MAX_INDEX, MAX_KAPPA};
 use crate::rock::generate::{MAX_KAPPA as MAX_CONCENTRATION, MAX_SIZE_SIGMA};
@@ -129,6 +129,8 @@ const LAYER: Kind = Kind::Number { lo: Lo::Ge(0.0), hi: Hi::Le(MAX_THICKNESS_UM)
 const PLUNGE: Kind = Kind::Number { lo: Lo::Ge(-90.0), hi: Hi::Le(90.0), note: "" };
 const WAVELENGTH: Kind = Kind::Number { lo: Lo::Ge(CMF_RANGE_NM.0), hi: Hi::Le(CMF_RANGE_NM.1), note: "" };
 const PIXELS: Kind = Kind::Count { lo: 1, hi: MAX_FILM_SIDE as u64, what: "a number of pixels" };
+const FILM_SIDE: Kind = Kind::Count { lo: 1, hi: MAX_WINDOWED_FILM_SIDE as u64, what: "a number of pixels" };
+const WINDOW_AT: Kind = Kind::Count { lo: 0, hi: MAX_WINDOWED_FILM_SIDE as u64 - 1, what: "a pixel offset" };
 const INDEX: Kind = Kind::Number { lo: Lo::Gt(1.0), hi: Hi::Le(MAX_INDEX), note: "(a refractive index at 589.3 nm)" };
 const BAND_NM: Kind = Kind::Number { lo: Lo::Gt(0.0), hi: Hi::Le(MAX_BAND_NM), note: "" };
 const MONOCLINIC: &str = "`system = \"monoclinic\"` only";
@@ -199,9 +201,13 @@ pub const KEYS: &[Key] = &[
     key("plate", "plunge_deg", PLUNGE, "degrees", N(0.0)),
     key("plate", "on_stage", Kind::Bool, "", B(false)),
     key("plate", "name", Kind::Text, "", S("")),
-    key("film", "width", PIXELS, "pixels", I(128)),
-    key("film", "height", PIXELS, "pixels", I(128)),
+    Key { also: "more than 8192 only with a window", ..key("film", "width", FILM_SIDE, "pixels", I(128)) },
+    Key { also: "more than 8192 only with a window", ..key("film", "height", FILM_SIDE, "pixels", I(128)) },
     key("film", "field_of_view_um", Kind::Number { lo: Lo::Gt(0.0), hi: Hi::Le(MAX_FIELD_OF_VIEW_UM), note: "" }, "µm", N(300.0)),
+    Key { also: "all four `window_*` or none; inside the film", ..key("film", "window_x", WINDOW_AT, "pixels", Absent) },
+    Key { also: "all four `window_*` or none; inside the film", ..key("film", "window_y", WINDOW_AT, "pixels", Absent) },
+    Key { also: "all four `window_*` or none; inside the film", ..key("film", "window_width", PIXELS, "pixels", Absent) },
+    Key { also: "all four `window_*` or none; inside the film", ..key("film", "window_height", PIXELS, "pixels", Absent) },
     key("render", "method", Kind::Choice(METHODS), "", S("coherent")),
     key("render", "rays", Kind::Count { lo: 1, hi: MAX_RAYS, what: "a positive integer" }, "rays", Absent),
     key("render", "rays_per_pixel", Kind::Count { lo: 1, hi: MAX_RAYS_PER_PIXEL, what: "a positive integer" }, "rays", I(16)),
@@ -372,7 +378,7 @@ mod tests {
         assert_eq!(key_of("microscope", "na").allowed(), "(0, 1)");
         assert_eq!(key_of("render", "rays").allowed(), "1-2⁴⁸");
         assert_eq!(key_of("render", "seed").allowed(), "0-2⁶³−1");
-        assert_eq!(key_of("film", "width").allowed(), "1-8192");
+        assert_eq!(key_of("film", "window_width").allowed(), "1-8192, all four `window_*` or none; inside the film");
         assert_eq!(key_of("wavelengths", "end_nm").allowed(), "[360, 830], > `start_nm`");
         assert_eq!(key_of("render", "method").default_toml(), "\"coherent\"");
         assert_eq!(key_of("microscope", "na").default_toml(), "0.85");
