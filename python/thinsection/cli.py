@@ -12,6 +12,8 @@ Commands (one function pair each, registered in :data:`COMMANDS`):
 - ``compensate``: find a grain's retardation with the quartz wedge.
 - ``chart``: draw a Michel-Lévy interference colour chart from first principles.
 - ``paper``: reproduce the paper's Figs. 5, 6 and 7 (and more) beside their references.
+- ``slide``: a whole slide in tiles on Dask into OME-Zarr (:mod:`thinsection.slide`).
+- ``dataset``: a training set of random rocks on Dask (:mod:`thinsection.dataset`).
 
 Adding a command: write ``add_<name>(subparsers)``, which creates the sub-parser and
 sets ``func=`` to a function ``(argparse.Namespace) -> int`` (the exit status), and
@@ -733,10 +735,93 @@ def _did_you_mean(word: str, choices: Sequence[str]) -> str:
     return _core.did_you_mean(word, list(choices))
 
 
+# --- slide and dataset (on Dask) -------------------------------------------------------
+
+
+def _cluster_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a Dask scheduler (tcp://host:8786; see docs/scale.md for dask-jobqueue and "
+                   "Kubernetes); default: an embedded LocalCluster on this machine's cores")
+    p.add_argument("--workers", type=_count, metavar="N",
+                   help="embedded cluster: worker processes (default: one per core)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an existing output of the same scene and options, skipping what is done")
+    p.add_argument("--progress", choices=("auto", "bar", "plain", "none"), default="auto",
+                   help="progress display: auto (a bar on a terminal, else none), bar, plain, none")
+
+
+def add_slide(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "slide",
+        help="render a whole slide in tiles on Dask into OME-Zarr",
+        description="Render a scene's film in tiles (film windows, identical to one render of the whole "
+        "film) on a Dask cluster into an OME-Zarr store: a multiscale sRGB pyramid with the stage angle as "
+        "an axis (and CIE XYZ with --xyz). Resumable with --resume. See docs/slides.md.",
+    )
+    p.add_argument("scene", metavar="SCENE.toml", help="the scene file (orthoscopic; film size = the slide)")
+    p.add_argument("-o", "--output", required=True, metavar="SLIDE.zarr", help="the store to write")
+    p.add_argument("--tile", type=_count, default=512, metavar="N", help="tile side in pixels (default 512)")
+    p.add_argument("--stage", metavar="DEG|START:STOP:STEP|A,B,...",
+                   help="stage angle(s), degrees (STOP included); default: the scene's stage_deg")
+    p.add_argument("--xyz", action="store_true", help="also store CIE XYZ (float32) under xyz/")
+    _cluster_options(p)
+    p.set_defaults(func=cmd_slide)
+
+
+def cmd_slide(args: argparse.Namespace) -> int:
+    from thinsection.figures import parse_stage
+    from thinsection.scene import Scene
+    from thinsection.slide import render_slide
+
+    if args.tile < 1:
+        raise CliError(f"--tile {args.tile}: give a tile side of at least 1 pixel")
+    angles = parse_stage(args.stage)[0] if args.stage is not None else None
+    scene = Scene.load(args.scene)
+    r = render_slide(scene, args.output, args.tile, angles, xyz=args.xyz, scheduler=args.scheduler,
+                     workers=args.workers, resume=args.resume, progress=args.progress)
+    rate = r.rendered / r.wall_s if r.wall_s > 0 else 0.0
+    print(f"wrote {r.path} ({r.tiles} tiles: {r.rendered} rendered, {r.skipped} already done; "
+          f"{r.wall_s:.1f} s, {rate:.2f} tiles/s)")
+    return EXIT_OK
+
+
+def add_dataset(subparsers: argparse._SubParsersAction) -> None:
+    from thinsection.dataset import PRESETS
+
+    p = subparsers.add_parser(
+        "dataset",
+        help="render a training set of random rocks on Dask",
+        description="Render N random rocks of a recipe (modes, grain sizes, textures, thickness drawn from "
+        "ranges), each at K stage angles in crossed and plane-polarized light, with the grain-id image and "
+        "per-grain table. Reproducible from --seed; resumable. See docs/slides.md.",
+    )
+    p.add_argument("--preset", default="granite", metavar="NAME",
+                   help=f"the recipe ({', '.join(PRESETS)}; default granite)")
+    p.add_argument("--count", type=_count, required=True, metavar="N", help="number of rocks")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="the dataset directory")
+    p.add_argument("--seed", type=_count, default=0, metavar="S", help="the dataset's seed (default 0)")
+    p.add_argument("--stage", default="0:67.5:22.5", metavar="START:STOP:STEP|A,B,...",
+                   help="stage angles, degrees (default 0:67.5:22.5)")
+    _cluster_options(p)
+    p.set_defaults(func=cmd_dataset)
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from thinsection.dataset import make_dataset
+    from thinsection.figures import parse_stage
+
+    angles = parse_stage(args.stage)[0]
+    r = make_dataset(args.output, args.preset, args.count, args.seed, angles, scheduler=args.scheduler,
+                     workers=args.workers, resume=args.resume, progress=args.progress)
+    print(f"wrote {r['path']} ({r['count']} samples: {r['rendered']} rendered, {r['skipped']} already done; "
+          f"{r['wall_s']:.1f} s)")
+    return EXIT_OK
+
+
 # --- the program ---------------------------------------------------------------------
 
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    add_minerals, add_render, add_check, add_compensate, add_chart, add_paper]
+    add_minerals, add_render, add_check, add_compensate, add_chart, add_paper, add_slide, add_dataset]
 """Functions that add one sub-command each (see the module docstring)."""
 
 

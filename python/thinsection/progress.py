@@ -1,7 +1,8 @@
 """Progress display of a render: a rich progress bar (rays, rays/s, elapsed, ETA) on a
-terminal, plain lines for logs, or nothing.
+terminal, plain lines for logs, or nothing. The unit is rays by default; tiled renders
+count tiles (``unit="tiles"``) and show a note (the Dask dashboard's address).
 
-``make_progress(mode, description, total)`` with ``mode``:
+``make_progress(mode, description, total, unit="rays", note="")`` with ``mode``:
 
 - ``True`` or ``"auto"``: the bar if stderr is a terminal or in a Jupyter notebook, else
   nothing;
@@ -22,12 +23,14 @@ __all__ = ["PROGRESS_MODES", "Progress", "make_progress", "format_rate", "format
 PROGRESS_MODES = ("auto", "bar", "plain", "none")
 
 
-def format_rate(rays_per_s: float) -> str:
+def format_rate(rays_per_s: float, unit: str = "rays") -> str:
     if rays_per_s >= 1e6:
-        return f"{rays_per_s / 1e6:.2f} Mrays/s"
+        return f"{rays_per_s / 1e6:.2f} M{unit}/s"
     if rays_per_s >= 1e3:
-        return f"{rays_per_s / 1e3:.1f} krays/s"
-    return f"{rays_per_s:.0f} rays/s"
+        return f"{rays_per_s / 1e3:.1f} k{unit}/s"
+    if unit != "rays" and rays_per_s < 100:
+        return f"{rays_per_s:.2f} {unit}/s"
+    return f"{rays_per_s:.0f} {unit}/s"
 
 
 def format_count(n: float) -> str:
@@ -54,10 +57,12 @@ def format_duration(s: float) -> str:
 class Progress:
     """No display (the base class): ``update(done)`` and ``close()`` do nothing."""
 
-    def __init__(self, description: str, total: int) -> None:
+    def __init__(self, description: str, total: int, unit: str = "rays", note: str = "") -> None:
         self.description = description
         self.total = max(int(total), 1)
         self.start = time.perf_counter()
+        self.unit = unit
+        self.note = note
 
     def __enter__(self) -> Progress:
         return self
@@ -73,12 +78,15 @@ class Progress:
 
 
 class PlainProgress(Progress):
-    def __init__(self, description: str, total: int, interval_s: float = 1.0, stream=None) -> None:
-        super().__init__(description, total)
+    def __init__(self, description: str, total: int, interval_s: float = 1.0, stream=None, unit: str = "rays",
+                 note: str = "") -> None:
+        super().__init__(description, total, unit, note)
         self.interval_s = interval_s
         self.stream = stream or sys.stderr
         self.last = -1e9
         self.done = 0
+        if note:
+            print(f"{description}: {note}", file=self.stream, flush=True)
 
     def update(self, done: int) -> None:
         self.done = done
@@ -90,13 +98,13 @@ class PlainProgress(Progress):
         rate = done / elapsed if elapsed > 0 else 0.0
         eta = (self.total - done) / rate if rate > 0 else float("inf")
         pct = 100.0 * done / self.total
-        print(f"{self.description}: {done}/{self.total} rays ({pct:.1f}%) {format_rate(rate)} "
+        print(f"{self.description}: {done}/{self.total} {self.unit} ({pct:.1f}%) {format_rate(rate, self.unit)} "
               f"elapsed {format_duration(elapsed)} ETA {format_duration(eta)}", file=self.stream, flush=True)
 
 
 class BarProgress(Progress):
-    def __init__(self, description: str, total: int) -> None:
-        super().__init__(description, total)
+    def __init__(self, description: str, total: int, unit: str = "rays", note: str = "") -> None:
+        super().__init__(description, total, unit, note)
         from rich.console import Console
         from rich.progress import (BarColumn, Progress as RichProgress, ProgressColumn, TaskProgressColumn,
                                    TextColumn, TimeRemainingColumn)
@@ -105,11 +113,11 @@ class BarProgress(Progress):
         class RateColumn(ProgressColumn):
             def render(self, task) -> Text:
                 speed = task.finished_speed or task.speed
-                return Text(format_rate(speed) if speed else "? rays/s", style="progress.data.speed")
+                return Text(format_rate(speed, unit) if speed else f"? {unit}/s", style="progress.data.speed")
 
         class RaysColumn(ProgressColumn):
             def render(self, task) -> Text:
-                return Text(f"{format_count(task.completed)}/{format_count(task.total or 0)} rays",
+                return Text(f"{format_count(task.completed)}/{format_count(task.total or 0)} {unit}",
                             style="progress.download")
 
         self._bar = RichProgress(
@@ -117,6 +125,8 @@ class BarProgress(Progress):
             RateColumn(), TextColumn("ETA"), TimeRemainingColumn(),
             console=Console(stderr=True), transient=False, refresh_per_second=5,
         )
+        if note:
+            self._bar.console.print(f"{description}: {note}")
         self._bar.start()
         self._task = self._bar.add_task(description, total=self.total)
 
@@ -142,7 +152,7 @@ def _interactive() -> bool:
     return ip is not None and type(ip).__name__ == "ZMQInteractiveShell"
 
 
-def make_progress(mode: Any, description: str, total: int) -> Progress:
+def make_progress(mode: Any, description: str, total: int, unit: str = "rays", note: str = "") -> Progress:
     """The display for ``mode`` (see the module docstring)."""
     if mode is True:
         mode = "auto"
@@ -153,7 +163,7 @@ def make_progress(mode: Any, description: str, total: int) -> Progress:
     if mode == "auto":
         mode = "bar" if _interactive() else "none"
     if mode == "bar":
-        return BarProgress(description, total)
+        return BarProgress(description, total, unit, note)
     if mode == "plain":
-        return PlainProgress(description, total)
-    return Progress(description, total)
+        return PlainProgress(description, total, unit=unit, note=note)
+    return Progress(description, total, unit, note)

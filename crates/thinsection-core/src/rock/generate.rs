@@ -181,9 +181,11 @@ pub fn expected_grains(p: &RockParams, side: u32, pixel_um: f64) -> f64 {
 
 /// [`generate`], remembering the last few rocks generated in this process (a scene is
 /// prepared more than once — checked when read, built to render, once per angle of a
-/// stage series — and the same parameters and film give the same rock).
+/// stage series, once per tile of a tiled render — and the same parameters and film give
+/// the same rock; a film's window does not change it).
 pub fn generate_shared(p: &RockParams, film: &Film, key: &str) -> Result<std::sync::Arc<(Labels, Vec<Grain>)>> {
     use std::sync::{Arc, Mutex};
+    let film = &Film { window: None, ..*film };
     type Memo = Vec<(RockParams, Film, Arc<(Labels, Vec<Grain>)>)>;
     static MEMO: Mutex<Memo> = Mutex::new(Vec::new());
     const KEEP: usize = 2;
