@@ -195,8 +195,8 @@ def make_dataset(output: str | os.PathLike, preset: str = "granite", count: int 
     sample_scene(recipe, seed, 0)  # the recipe makes valid scenes (before anything is written)
     manifest = _manifest(preset, recipe, seed, count, angles)
     root = Path(output)
-    if root.exists() and (root / "dataset.json").exists() and not resume:
-        _open(root, manifest, resume)
+    if root.exists():
+        _open(root, manifest, resume)  # checks an existing dataset; writes only into a new empty directory
     if client is not None:
         return _run(client, root, manifest, recipe, resume, progress)
     with connect(scheduler, workers, processes) as c:

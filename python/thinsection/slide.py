@@ -332,8 +332,9 @@ def render_slide(scene: Scene | str | os.PathLike, output: str | os.PathLike, ti
         scene = Scene.load(scene)
     plan = plan_slide(scene, tile, angles, xyz)
     out = Path(output)
-    # Checks that write nothing first: the path, then the cluster; then the store.
-    if out.exists() and not resume:
+    # Checks that write nothing first: an existing store (it must be this slide, and
+    # resumed), then the cluster; then the store is created.
+    if out.exists():
         open_store(out, plan, resume)
     if client is not None:
         return _run(client, plan, out, resume, progress)
