@@ -147,7 +147,9 @@ def _manifest(preset: str, recipe: Recipe, seed: int, count: int, angles: Sequen
             "count": count, "angles": [float(a) for a in angles]}
 
 
-def _open(root: Path, manifest: dict, resume: bool) -> None:
+def _open(root: Path, manifest: dict, resume: bool, check_only: bool = False) -> None:
+    """Checks ``root`` for this dataset; unless ``check_only``, creates it (or its
+    manifest in an empty directory)."""
     path = root / "dataset.json"
     if root.exists():
         if not root.is_dir():
@@ -165,10 +167,14 @@ def _open(root: Path, manifest: dict, resume: bool) -> None:
             return
         if any(root.iterdir()):
             raise DatasetError(f"output '{root}' is a directory that is not empty and holds no dataset")
+        if check_only:
+            return
     else:
         parent = root.parent if str(root.parent) else Path(".")
         if not parent.is_dir():
             raise DatasetError(f"output '{root}': the directory '{parent}' does not exist")
+        if check_only:
+            return
         root.mkdir()
     tmp = path.with_name(".dataset.json.tmp")
     tmp.write_text(json.dumps(manifest, indent=1), encoding="utf-8")
@@ -195,8 +201,7 @@ def make_dataset(output: str | os.PathLike, preset: str = "granite", count: int 
     sample_scene(recipe, seed, 0)  # the recipe makes valid scenes (before anything is written)
     manifest = _manifest(preset, recipe, seed, count, angles)
     root = Path(output)
-    if root.exists():
-        _open(root, manifest, resume)  # checks an existing dataset; writes only into a new empty directory
+    _open(root, manifest, resume, check_only=True)  # before the cluster: writes nothing
     if client is not None:
         return _run(client, root, manifest, recipe, resume, progress)
     with connect(scheduler, workers, processes) as c:
