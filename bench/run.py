@@ -1,6 +1,6 @@
 """The benchmark: thinsection's estimators against the paper's budget and Mitsuba 3.
 
-``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial]``
+``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|slide]``
 (from the repository root; bench/README.md) measures, in one run on one machine:
 
 - per scene (the paper's Fig. 6 wedge and Fig. 5 conoscopic figures, and a
@@ -16,6 +16,9 @@
   (:mod:`.startup`);
 - the cost per wavelength sample of biaxial conoscopic figures against the uniaxial
   Fig. 5 figure, interleaved in fresh processes (:mod:`.biaxial`, issue 12);
+- whole slides on Dask: tiles/s with 1 and 2 workers, memory per worker, a
+  20 000 × 10 000 slide, the scheduler's overhead (:mod:`.slide`, issue 16; only with
+  ``--only slide``);
 
 then writes ``DIR/bench.json`` and regenerates ``BENCHMARKS.md`` (:mod:`.report`).
 Definitions of every number are in the JSON (``definitions``) and in BENCHMARKS.md.
@@ -38,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from . import biaxial as bx
+from . import slide as sl
 from . import startup as su
 from . import suite
 from .measure import cores, cpu_model, cpu_snapshot, log_crossing, log_lerp, other_cpu_cores
@@ -762,6 +766,17 @@ def evaluate_targets(rep: dict) -> list[dict]:
         t.update(met=None, measured="; ".join(f"{p['scene']}/{p['integrator']}: {p['error']}" for p in rows
                                                if p.get("error")) or "not measured")
     out.append(t)
+
+    # 9. Whole slides: 2 Dask workers against 1 (issue 16).
+    sc = (rep.get("slide") or {}).get("scaling") or {}
+    t = {"id": "slide_scaling", "target": f"slide tiles/s: 2 workers ≥ {sl.TARGET_SPEEDUP:g}× 1 worker",
+         "required": sl.TARGET_SPEEDUP}
+    if sc.get("speedup"):
+        t.update(value=sc["speedup"], met=sc["speedup"] >= sl.TARGET_SPEEDUP,
+                 measured=f"{sc['tiles_per_s']['1']:.2f} → {sc['tiles_per_s']['2']:.2f} tiles/s: {sc['speedup']:.2f}×")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only slide)")
+    out.append(t)
     return out
 
 
@@ -780,6 +795,7 @@ DEFINITIONS = {
     "paper_900MB": "read as 900 × 10^6 bytes",
     "startup": su.DEFINITION,
     "biaxial": bx.DEFINITION,
+    "slide": sl.DEFINITION,
 }
 
 
@@ -820,8 +836,8 @@ def run_biaxial(cfg: Config, log: Callable[[str], None] = print) -> dict:
 
 
 def _only(part: str, cfg: Config, out: Path) -> dict:
-    """bench.json with one section (``startup`` or ``biaxial``) measured again (the rest
-    kept as it was)."""
+    """bench.json with one section (``startup``, ``biaxial`` or ``slide``) measured again
+    (the rest kept as it was)."""
     jpath = out / "bench.json"
     rep = json.loads(jpath.read_text()) if jpath.exists() else {
         "schema": "thinsection-bench/1", "config": dataclasses.asdict(cfg), "machine": machine_info()}
@@ -830,11 +846,18 @@ def _only(part: str, cfg: Config, out: Path) -> dict:
         log("start-up (fresh processes)")
         rep["startup"] = run_startup(cfg.startup_runs, log)
         rep.setdefault("definitions", {})["startup"] = su.DEFINITION
+    elif part == "slide":
+        log("whole slides on Dask (worker processes)")
+        started = time.strftime("%Y-%m-%d %H:%M:%S %z")
+        rep["slide"] = sl.measure(quick=cfg.quick, log=log)
+        rep["slide"]["started"] = started
+        rep["slide"]["git_commit"] = _git("rev-parse", "--short", "HEAD")
+        rep.setdefault("definitions", {})["slide"] = sl.DEFINITION
     else:
         log("biaxial against uniaxial figures (fresh processes, interleaved)")
         rep["biaxial"] = run_biaxial(cfg, log)
         rep.setdefault("definitions", {})["biaxial"] = bx.DEFINITION
-    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part == "biaxial" else "")
+    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part in ("biaxial", "slide") else "")
     rep[part]["machine"] = machine_info()
     rep["targets"] = evaluate_targets(rep)
     return rep
@@ -854,8 +877,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="regenerate this Markdown file (default: BENCHMARKS.md for a full run, none for --quick)")
     p.add_argument("--from-json", default=None, help="only regenerate the Markdown from an existing bench.json")
     p.add_argument("--mitsuba-variant", default=None, help="Mitsuba variant (default: best working)")
-    p.add_argument("--only", choices=["startup", "biaxial"], default=None,
-                   help="measure only this part (startup: under a minute; biaxial: about two), replace it in"
+    p.add_argument("--only", choices=["startup", "biaxial", "slide"], default=None,
+                   help="measure only this part (startup: under a minute; biaxial: about two; slide: about"
+                        " ten), replace it in"
                         " DIR/bench.json and regenerate the Markdown from that")
     p.add_argument("--startup-runs", type=int, default=7, help="fresh processes per start-up command (default 7)")
     args = p.parse_args(argv)

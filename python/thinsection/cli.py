@@ -770,13 +770,12 @@ def add_slide(subparsers: argparse._SubParsersAction) -> None:
 
 def cmd_slide(args: argparse.Namespace) -> int:
     from thinsection.figures import parse_stage
-    from thinsection.scene import Scene
-    from thinsection.slide import render_slide
+    from thinsection.slide import MAX_TILE, load_scene, render_slide
 
-    if args.tile < 1:
-        raise CliError(f"--tile {args.tile}: give a tile side of at least 1 pixel")
+    if not 1 <= args.tile <= MAX_TILE:
+        raise CliError(f"--tile {args.tile}: give a tile side of 1-{MAX_TILE} pixels")
     angles = parse_stage(args.stage)[0] if args.stage is not None else None
-    scene = Scene.load(args.scene)
+    scene = load_scene(args.scene, args.tile)
     r = render_slide(scene, args.output, args.tile, angles, xyz=args.xyz, scheduler=args.scheduler,
                      workers=args.workers, resume=args.resume, progress=args.progress)
     rate = r.rendered / r.wall_s if r.wall_s > 0 else 0.0

@@ -38,7 +38,7 @@ import numpy as np
 
 from thinsection.scene import Scene
 
-__all__ = ["MAX_TILE", "SlideError", "SlidePlan", "SlideResult", "render_slide", "plan_slide", "read_slide"]
+__all__ = ["MAX_TILE", "SlideError", "SlidePlan", "SlideResult", "load_scene", "plan_slide", "read_slide", "render_slide"]
 
 FORMAT = 1
 """Version of the store layout (attributes ``thinsection.format``)."""
@@ -114,15 +114,41 @@ def plan_slide(scene: Scene, tile: int = 512, angles: Sequence[float] | None = N
     if scene.conoscopic:
         raise SlideError("slide: the scene is conoscopic; a slide images the specimen (orthoscopic)")
     film = scene["film"]
-    if "window_x" in film:
-        raise SlideError("slide: the scene already has a film window; the slide makes its own tiles")
     method = scene["render"]["method"]
     if method == "map":
         raise SlideError("slide: render.method = 'map' renders whole films only; use coherent or analytic")
     angles = tuple(float(a) for a in (angles if angles else [scene["microscope"]["stage_deg"]]))
-    base = scene.replace(stage_deg=0.0, pass_rays=0)
+    # The slide's scene: the whole film, seen through its first tile (a window keeps films
+    # of more than 8192 pixels a side valid); every tile replaces the window.
+    base = scene.replace(stage_deg=0.0, pass_rays=0, **_first_window(tile, film["width"], film["height"]))
     return SlidePlan(scene_toml=base.to_toml(), width=int(film["width"]), height=int(film["height"]), tile=tile,
                      angles=angles, xyz=bool(xyz), pixel_um=float(film["field_of_view_um"]) / int(film["width"]))
+
+
+def _first_window(tile: int, width: Any, height: Any) -> dict[str, Any]:
+    def side(n: Any) -> Any:
+        return min(tile, n) if isinstance(n, int) and not isinstance(n, bool) and n > 0 else tile
+
+    return {"window_x": 0, "window_y": 0, "window_width": side(width), "window_height": side(height)}
+
+
+def load_scene(path: str | os.PathLike, tile: int = 512) -> Scene:
+    """A slide's scene file: like :meth:`Scene.load`, but its film may exceed the limits
+    of a whole render (up to 2²⁰ pixels a side): it is read through its first tile's
+    window (``film.window_*``; a window given in the file is replaced by the tiles)."""
+    import tomllib
+
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return Scene.load(p)  # its one-line message for a missing, unreadable or malformed file
+    film = data.get("film", {})
+    if isinstance(film, dict):
+        for k in ("window_x", "window_y", "window_width", "window_height"):
+            film.pop(k, None)
+        data["film"] = {**film, **_first_window(tile, film.get("width", 128), film.get("height", 128))}
+    return Scene.from_dict(data, origin=str(p), base_dir=p.parent)
 
 
 # --- the store -------------------------------------------------------------------------
@@ -203,8 +229,8 @@ def open_store(path: str | os.PathLike, plan: SlidePlan, resume: bool) -> Path:
         if not resume:
             raise SlideError(f"output '{p}' already holds a slide; give --resume to finish it, or another path")
         mine = plan.identity()
-        for key, what in (("format", "store format"), ("scene", "scene"), ("tile", "--tile"),
-                          ("angles", "--stage angles"), ("xyz", "--xyz")):
+        for key, what in (("format", "store format"), ("tile", "--tile"), ("angles", "--stage angles"),
+                          ("xyz", "--xyz"), ("scene", "scene")):
             if held.get(key) != mine[key]:
                 raise SlideError(f"output '{p}' holds another slide (its {what} differs); "
                                  f"--resume needs the same scene and options")
@@ -329,7 +355,7 @@ def render_slide(scene: Scene | str | os.PathLike, output: str | os.PathLike, ti
     from thinsection.cluster import connect
 
     if not isinstance(scene, Scene):
-        scene = Scene.load(scene)
+        scene = load_scene(scene, tile)
     plan = plan_slide(scene, tile, angles, xyz)
     out = Path(output)
     # Checks that write nothing first: an existing store (it must be this slide, and

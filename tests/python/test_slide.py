@@ -24,7 +24,8 @@ from PIL import Image as PILImage
 from thinsection.cli import main
 from thinsection.render import render
 from thinsection.scene import Scene
-from thinsection.slide import DONE, SlideError, done_tiles, plan_slide, read_slide, render_slide, tile_scene
+from thinsection.slide import (DONE, SlideError, done_tiles, load_scene, plan_slide, read_slide, render_slide,
+                               tile_scene)
 
 SCENE = """title = "slide test"
 [rock]
@@ -230,7 +231,8 @@ def test_bad_input_gets_one_line_and_writes_nothing(tmp_path, scene_file, refere
     held = _listing(reference)
     other = tmp_path / "other.toml"
     other.write_text(SCENE.replace("seed = 9", "seed = 10"), encoding="utf-8")
-    for scene, extra, want in [(scene_file, [], "give --resume"), (other, ["--resume"], "its scene differs"),
+    for scene, extra, want in [(scene_file, [], "give --resume"),
+                               (other, ["--resume", "--stage", "0:30:30"], "its scene differs"),
                                (scene_file, ["--resume"], "its --stage angles differ")]:
         assert main(["slide", str(scene), "-o", str(reference), "--tile", "32", "--xyz", *extra]) == 1
         err = capsys.readouterr().err.strip()
@@ -243,3 +245,17 @@ def test_bad_input_gets_one_line_and_writes_nothing(tmp_path, scene_file, refere
                         "conoscopic")]:
         with pytest.raises(SlideError, match=want):
             plan_slide(Scene.from_toml(text), 32)
+
+
+def test_a_slide_scene_may_exceed_the_whole_render_limits(tmp_path):
+    """A slide's film may be larger than a whole render allows (8192 a side): its scene
+    file is read through the first tile's window, and each tile is a valid window."""
+    big = tmp_path / "big.toml"
+    big.write_text(SCENE.replace("width = 96\nheight = 72\nfield_of_view_um = 1200",
+                                 "width = 20000\nheight = 10000\nfield_of_view_um = 20000"), encoding="utf-8")
+    with pytest.raises(Exception, match="needs a window"):
+        Scene.load(big)
+    plan = plan_slide(load_scene(big, 1024), 1024)
+    assert (plan.width, plan.height, plan.grid(0), plan.levels) == (20000, 10000, (10, 20), 6)
+    last = tile_scene(plan, 0, 9, 19)["film"]
+    assert (last["window_x"], last["window_y"], last["window_width"], last["window_height"]) == (19456, 9216, 544, 784)
