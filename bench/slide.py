@@ -57,9 +57,9 @@ supersample = 1
 """
 
 #: (width, height, tile) of the scaling slide (1 µm/px, 41 wavelength samples).
-SCALING = {"full": (1536, 1024, 256), "quick": (512, 256, 128)}
+SCALING = {"full": (1024, 768, 256), "quick": (512, 256, 128)}
 #: (width, height, tile) of the memory runs (8 wavelength samples: memory, not speed).
-MEMORY = {"full": [(1024, 1024, 128), (1024, 1024, 512), (4096, 2048, 128)],
+MEMORY = {"full": [(512, 512, 64), (512, 512, 256), (2048, 1024, 64)],
           "quick": [(256, 256, 64), (256, 256, 128), (512, 256, 64)]}
 BIG = (20000, 10000, 512)
 #: The full slide of docs/scale.md: 25 × 45 mm at 1 µm/px, 8 stage angles.
@@ -139,7 +139,6 @@ def _overhead(client, n: int) -> float:
 def _big(tmp: Path, sample: int, log) -> dict:
     """``sample`` tiles of the 20 000 × 10 000 slide, 2 workers; then the scheduler's
     overhead on the same cluster."""
-    from distributed import wait
 
     from thinsection.cluster import connect
     from thinsection.scene import Scene
@@ -157,7 +156,7 @@ def _big(tmp: Path, sample: int, log) -> dict:
         store = open_store(out, plan, resume=False)
         t0 = time.perf_counter()
         fs = [c.submit(render_tile, str(store), plan, *t, "bench", pure=False) for t in chosen]
-        wait(fs)
+        c.gather(fs)
         wall = time.perf_counter() - t0
         per_tile = [f.result()["seconds"] for f in fs]
         peaks = _worker_peaks(c)
@@ -212,7 +211,7 @@ def measure(quick: bool = False, rounds: int = 2, log: Callable[[str], None] = p
                      tile_spectral_bytes=mt * mt * 8 * 8)
             memory.append(r)
         log("20000 x 10000 slide (sampled tiles) and scheduler overhead")
-        big = _big(tmp, 4 if quick else 16, log)
+        big = _big(tmp, 4 if quick else 8, log)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return {"quick": quick, "scaling": scaling, "memory": memory, "big": big,
