@@ -9,7 +9,9 @@ steady rate of rendering and writing tiles; the map's generation is timed apart.
 
 - **scaling**: one slide (:data:`SCALING`) with 1 and 2 workers, alternated for
   ``rounds`` rounds; tiles/s = tiles / wall time of :func:`render_slide` (store creation,
-  tiles and pyramid); the target is 2 workers ≥ 1.8 × 1 worker.
+  tiles and pyramid); the target is 2 workers ≥ 1.8 × 1 worker. Control without Dask:
+  the same tiles rendered by one plain process, then by two at once (the machine's own
+  1 → 2 speedup, which bounds Dask's on a shared machine).
 - **memory**: peak resident memory (VmHWM) of each worker after a slide, for tile sizes
   and slide sizes (:data:`MEMORY`), beside the rock's map raster (4 bytes per map pixel,
   held once per worker: it covers the whole film's field).
@@ -126,6 +128,39 @@ def _slide_run(workers: int, text: str, tile: int, tmp: Path, log) -> dict:
     return res
 
 
+_RENDER_TILES = """
+import sys, time
+sys.path.insert(0, {root!r})
+from bench.slide import scene_text
+from thinsection.scene import Scene
+from thinsection.slide import plan_slide, tile_scene
+from thinsection.render import render
+plan = plan_slide(Scene.from_toml(scene_text({w}, {h})), {tile})
+render(tile_scene(plan, 0, 0, 0), threads=1, progress=False).srgb
+t = time.perf_counter()
+for k in range({n}):
+    render(tile_scene(plan, 0, 0, k % plan.grid(0)[1]), threads=1, progress=False).srgb
+print(time.perf_counter() - t)
+"""
+
+
+def _machine_scaling(w: int, h: int, tile: int, n: int) -> dict:
+    """The control without Dask: ``n`` tiles rendered (with their colour) by one plain
+    process, then by two at once; the machine's own speedup from 1 to 2 processes."""
+    import subprocess
+    import sys
+
+    code = _RENDER_TILES.format(root=str(Path(__file__).resolve().parents[1]), w=w, h=h, tile=tile, n=n)
+
+    def start():
+        return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+
+    one = float(start().communicate()[0])
+    ps = [start(), start()]
+    two = [float(p.communicate()[0]) for p in ps]
+    return {"tiles_each": n, "one_process_s": one, "two_processes_s": two, "speedup": 2 * n / max(two) / (n / one)}
+
+
 def _overhead(client, n: int) -> float:
     def nothing(i):
         return i
@@ -201,8 +236,11 @@ def measure(quick: bool = False, rounds: int = 2, log: Callable[[str], None] = p
             for n in (1, 2):
                 runs[n].append(_slide_run(n, scene_text(w, h), tile, tmp, log))
         rate = {n: statistics.median(r["tiles_per_s"] for r in rs) for n, rs in runs.items()}
+        control = _machine_scaling(w, h, tile, 4 if quick else 12)
+        log(f"  control without Dask: 1 -> 2 plain processes {control['speedup']:.2f}x")
         scaling = {"width": w, "height": h, "tile": tile, "runs": {str(k): v for k, v in runs.items()},
-                   "tiles_per_s": {str(k): v for k, v in rate.items()}, "speedup": rate[2] / rate[1]}
+                   "tiles_per_s": {str(k): v for k, v in rate.items()}, "speedup": rate[2] / rate[1],
+                   "control": control}
         log("slide memory per worker (8 wavelength samples)")
         memory = []
         for mw, mh, mt in MEMORY[kind]:
@@ -241,9 +279,13 @@ def section(s: dict) -> list[str]:
     L += ["| workers | tiles | wall s | tiles/s | s per tile (worker) | map generation s | load average |",
           "|---|---|---|---|---|---|---|", *rows, ""]
     met = sc["speedup"] >= TARGET_SPEEDUP
+    ctl = sc.get("control") or {}
     L += [f"Median tiles/s: {sc['tiles_per_s']['1']:.2f} (1 worker), {sc['tiles_per_s']['2']:.2f} (2 workers):"
-          f" **{sc['speedup']:.2f}×**, target {'met' if met else 'missed'}"
-          + ("" if met else " (other processes shared the 2 cores: see the load average)") + ".", ""]
+          f" **{sc['speedup']:.2f}×**, target {'met' if met else 'missed'}."
+          + (f" Control without Dask, in the same run: the same tiles (with their colour) rendered by one plain"
+             f" process, then by two at once, give **{ctl['speedup']:.2f}×** ({ctl['one_process_s'] / ctl['tiles_each']:.2f}"
+             f" s per tile alone, {max(ctl['two_processes_s']) / ctl['tiles_each']:.2f} s two at once): the ceiling this"
+             " machine's load left." if ctl else ""), ""]
     L += ["**Peak memory per worker** (8 wavelength samples): the map raster is the rock's, generated once per worker"
           " for the whole film's field (it grows with the slide's field up to the core's limit of 2²⁶ map pixels,"
           " 268 MB); the rest follows the tile.", ""]

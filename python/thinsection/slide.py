@@ -120,7 +120,10 @@ def plan_slide(scene: Scene, tile: int = 512, angles: Sequence[float] | None = N
     angles = tuple(float(a) for a in (angles if angles else [scene["microscope"]["stage_deg"]]))
     # The slide's scene: the whole film, seen through its first tile (a window keeps films
     # of more than 8192 pixels a side valid); every tile replaces the window.
+    from thinsection.render import auto_pass_rays
+
     base = scene.replace(stage_deg=0.0, pass_rays=0, **_first_window(tile, film["width"], film["height"]))
+    base = base.replace(pass_rays=auto_pass_rays(base))  # concrete: a tile's scene is read once
     return SlidePlan(scene_toml=base.to_toml(), width=int(film["width"]), height=int(film["height"]), tile=tile,
                      angles=angles, xyz=bool(xyz), pixel_um=float(film["field_of_view_um"]) / int(film["width"]))
 
@@ -277,9 +280,13 @@ def _window(plan: SlidePlan, level: int, ty: int, tx: int) -> tuple[int, int, in
 def tile_scene(plan: SlidePlan, a: int, ty: int, tx: int) -> Scene:
     """The scene of one full-resolution tile: the slide's scene at its stage angle,
     through the tile's film window (what ``thinsection render`` of that region renders)."""
+    import tomllib
+
     x, y, w, h = _window(plan, 0, ty, tx)
-    return Scene.from_toml(plan.scene_toml).replace(stage_deg=plan.angles[a], window_x=x, window_y=y,
-                                                    window_width=w, window_height=h)
+    data = tomllib.loads(plan.scene_toml)
+    data["microscope"]["stage_deg"] = plan.angles[a]
+    data["film"].update(window_x=x, window_y=y, window_width=w, window_height=h)
+    return Scene.from_dict(data)  # one read of the core (it builds the rock from its memo)
 
 
 def _peak_rss() -> int:

@@ -186,6 +186,11 @@ pub fn expected_grains(p: &RockParams, side: u32, pixel_um: f64) -> f64 {
 pub fn generate_shared(p: &RockParams, film: &Film, key: &str) -> Result<std::sync::Arc<(Labels, Vec<Grain>)>> {
     use std::sync::{Arc, Mutex};
     let film = &Film { window: None, ..*film };
+    // The rock does not depend on the order of the minerals (see `generate`): remember it
+    // under their sorted order, which scenes read back from their normalised form may change.
+    let mut sorted = p.clone();
+    sorted.minerals.sort_by(|a, b| a.name.cmp(&b.name));
+    let p = &sorted;
     type Memo = Vec<(RockParams, Film, Arc<(Labels, Vec<Grain>)>)>;
     static MEMO: Mutex<Memo> = Mutex::new(Vec::new());
     const KEEP: usize = 2;
