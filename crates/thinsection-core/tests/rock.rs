@@ -425,7 +425,7 @@ fn rock_renders_equal_the_plates_of_their_grains_at_every_stage_angle() {
     use thinsection_core::integrator::{render, Method, Settings};
     let grid = WavelengthGrid { start_nm: 400.0, end_nm: 700.0, samples: 9 };
     let p = params(granite(), 40.0, 5);
-    let film = Film { width: 40, height: 32, field_of_view_um: 200.0 };
+    let film = Film::new(40, 32, 200.0);
     let tube = LayerSpec::Crystal { name: String::new(), material: "quartz".into(), thickness_um: 20.0, axis: AxisOrientation { azimuth_deg: 30.0, plunge_deg: 0.0 }, on_stage: false };
     let (labels, table) = generate(&p, &film, "rock").unwrap();
     let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p) };
