@@ -328,6 +328,7 @@ def add_render(subparsers: argparse._SubParsersAction) -> None:
                    help="coherent: one random wavelength per ray (the paper's way) instead of all")
     p.add_argument("--exposure", type=_positive_float, metavar="X",
                    help="display exposure (default: the scene's, 'auto' = 2 with a polarizer in)")
+    _add_set(p)
     p.add_argument("--spectral", metavar="OUT.npy|OUT.exr", help="also write the spectral image")
     p.add_argument("--json", metavar="OUT.json", help="also write the metadata as JSON")
     p.add_argument("--stage", metavar="DEG|START:STOP:STEP|A,B,...",
@@ -367,10 +368,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise CliError("the output files must be different files")
     assert set(IMAGE_EXTENSIONS) >= {".png", ".json", *SPECTRAL_EXTENSIONS}
 
-    if args.from_image is not None:
-        scene = Scene.from_image(args.from_image)
-    else:
-        scene = Scene.load(args.scene)
+    scene = _load_scene(args)
     if args.exposure is not None:
         scene = scene.replace(exposure=args.exposure)
     progress = "none" if args.no_progress else args.progress
@@ -395,6 +393,29 @@ def cmd_render(args: argparse.Namespace) -> int:
     print(f"wrote {written} ({image.width}×{image.height} px, {m['method']}, {m['rays_done']} rays, "
           f"{m['wall_time_s']:.2f} s)")
     return EXIT_OK
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                   help="set any key of the scene, checked as in the file (repeatable): "
+                   "microscope.stage_deg=30, specimen.mineral=calcite, microscope.analyzer_deg=false, "
+                   "plate.0.accessory=first_order_red; the value is a TOML literal or else a string")
+
+
+def _load_scene(args: argparse.Namespace):
+    """The scene of ``SCENE.toml`` (or ``--from IMAGE``) with the ``--set`` overrides."""
+    import tomllib
+
+    from thinsection.scene import Scene, parse_setting
+
+    settings = [parse_setting(t) for t in getattr(args, "settings", [])]
+    if getattr(args, "from_image", None) is not None:
+        scene = Scene.from_image(args.from_image)
+        if settings:
+            origin = f"{args.from_image} (scene metadata)"
+            scene = Scene.from_document(tomllib.loads(scene.to_toml()), settings, origin=origin)
+        return scene
+    return Scene.load(args.scene, settings)
 
 
 def _extra_outputs(args: argparse.Namespace) -> dict[str, Path]:

@@ -56,7 +56,8 @@ import numpy as np
 from thinsection import _core
 from thinsection.grainmaps import load as _load_map
 
-__all__ = ["BAND_DEFAULTS", "CHOICES", "DEFAULTS", "MINERAL_DEFAULTS", "PLATE_DEFAULTS", "TABLES", "Scene", "SceneError", "lit_pixels", "random_orientations"]
+__all__ = ["BAND_DEFAULTS", "CHOICES", "DEFAULTS", "MINERAL_DEFAULTS", "PLATE_DEFAULTS", "TABLES", "Scene", "SceneError",
+           "apply_settings", "lit_pixels", "parse_setting", "path_keys", "random_orientations"]
 
 
 class SceneError(ValueError):
@@ -121,6 +122,82 @@ def random_orientations(n: int, seed: int = 0) -> list[list[float]]:
 
 
 # --- keyword arguments ------------------------------------------------------------------
+
+
+# --- settings: KEY=VALUE overrides of a scene document --------------------------------
+
+
+def parse_setting(text: str) -> tuple[str, Any]:
+    """``"microscope.stage_deg=30"`` -> ``("microscope.stage_deg", 30)``: the value is a TOML
+    literal (``30``, ``false``, ``"D65"``, ``[0, 90, 0]``, ``{ quartz = 1 }``), or else the
+    text itself as a string (``specimen.mineral=calcite``)."""
+    key, sep, literal = text.partition("=")
+    key, literal = key.strip(), literal.strip()
+    if not sep or not key:
+        raise SceneError(f"--set '{text}': expected KEY=VALUE (e.g. microscope.stage_deg=30)")
+    try:
+        value = tomllib.loads(f"v = {literal}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = literal
+    return key, value
+
+
+def _key_path(key: str) -> list[str | int]:
+    """``plate.0.azimuth_deg`` or ``plate[0].azimuth_deg`` -> ["plate", 0, "azimuth_deg"]."""
+    parts = key.replace("[", ".").replace("]", "").split(".")
+    if not all(parts):
+        raise SceneError(f"--set {key}: not a key path (table.key, or plate.0.key for [[plate]] entries)")
+    return [int(p) if p.isdigit() else p for p in parts]
+
+
+def apply_settings(doc: Mapping, settings: Mapping[str, Any] | list[tuple[str, Any]]) -> dict:
+    """A copy of a scene document (the TOML structure, before validation) with each
+    ``key path -> value`` set; missing tables are created, ``[[plate]]`` entries are
+    indexed by number (one past the end appends). ``None`` removes the key (its default
+    applies). The result is validated like a file by :class:`Scene`."""
+    d = copy.deepcopy(dict(doc))
+    items = settings.items() if isinstance(settings, Mapping) else settings
+    for key, value in items:
+        path = _key_path(key)
+        node: Any = d
+        for i, part in enumerate(path[:-1]):
+            here = ".".join(map(str, path[:i + 1]))
+            if isinstance(node, list):
+                if not isinstance(part, int) or part > len(node):
+                    raise SceneError(f"--set {key}: {here}: an entry number 0-{len(node)} of the array")
+                if part == len(node):
+                    node.append({})
+                node = node[part]
+            elif isinstance(node, dict):
+                if isinstance(part, int):
+                    raise SceneError(f"--set {key}: {here}: a table has keys, not entry numbers")
+                if part not in node:
+                    node[part] = [] if part in _ARRAYS and isinstance(path[i + 1], int) else {}
+                node = node[part]
+            else:
+                raise SceneError(f"--set {key}: {'.'.join(map(str, path[:i]))} is not a table")
+        last = path[-1]
+        if isinstance(node, list) and isinstance(last, int) and last <= len(node):
+            if value is None:
+                if last < len(node):
+                    node.pop(last)
+            elif last == len(node):
+                node.append(value)
+            else:
+                node[last] = value
+        elif isinstance(node, dict) and isinstance(last, str):
+            if value is None:
+                node.pop(last, None)
+            else:
+                node[last] = value
+        else:
+            raise SceneError(f"--set {key}: {'.'.join(map(str, path[:-1])) or key} cannot take this key")
+    return d
+
+
+def path_keys() -> list[tuple[str, str]]:
+    """(table, key) of every key that names a file (illuminant.file, rock.labels, ...)."""
+    return [(k["table"], k["key"]) for k in _SCHEMA if k["unit"] == "path"]
 
 
 def _where(origin: str | None) -> str:
@@ -268,9 +345,14 @@ class Scene(Mapping):
         return cls._of(_read(lambda: _core.read_scene_toml(text, base, _load_map), origin), origin)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Scene:
-        """A scene from a TOML file (relative paths inside it are relative to the file)."""
+    def load(cls, path: str | os.PathLike, settings: Mapping[str, Any] | list[tuple[str, Any]] = ()) -> Scene:
+        """A scene from a TOML file (relative paths inside it are relative to the file).
+        ``settings``: ``key path -> value`` overrides (:func:`apply_settings`), applied to
+        the file's document before it is checked, so that an error is the one the file
+        would give with that value in it."""
         p = Path(path)
+        if settings:
+            return cls.from_document(cls.read_document(p), settings, origin=str(p), base_dir=p.parent)
         try:
             raw = p.read_bytes()
         except FileNotFoundError:
@@ -284,6 +366,28 @@ class Scene(Mapping):
         except UnicodeDecodeError:
             raise SceneError(f"{p}: not a UTF-8 text (TOML) file") from None
         return cls.from_toml(text, origin=str(p), base_dir=p.parent)
+
+    @classmethod
+    def read_document(cls, path: str | os.PathLike) -> dict:
+        """The unchecked TOML document of a scene file (for :func:`apply_settings`); a file
+        that is not TOML raises the core's error, as :meth:`load` does."""
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+            return tomllib.loads(text)
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            cls.load(p)  # the core's one-line message for the same file
+            raise  # pragma: no cover - the core accepts no file tomllib rejects
+
+    @classmethod
+    def from_document(cls, doc: Mapping, settings: Mapping[str, Any] | list[tuple[str, Any]] = (), *,
+                      origin: str | None = None, base_dir: str | os.PathLike | None = None) -> Scene:
+        """A scene from an unchecked document with ``settings`` applied (see :func:`apply_settings`)."""
+        try:
+            raw = apply_settings(doc, settings)
+        except SceneError as e:
+            raise SceneError(f"{_where(origin)}{e}") from None
+        return cls.from_dict(raw, origin=origin, base_dir=base_dir)
 
     @classmethod
     def from_image(cls, path: str | os.PathLike) -> Scene:
