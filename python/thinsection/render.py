@@ -34,7 +34,7 @@ from thinsection.image import Image
 from thinsection.progress import make_progress
 from thinsection.scene import Scene, SceneError
 
-__all__ = ["RenderInterrupted", "auto_pass_rays", "effective_scene", "peak_rss_bytes", "render", "reset_peak_rss"]
+__all__ = ["RenderInterrupted", "RenderJob", "auto_pass_rays", "effective_scene", "peak_rss_bytes", "render", "reset_peak_rss"]
 
 # Pass sizing: about PASS_SECONDS per pass on 2 cores of the development machine, from
 # measured costs per ray (seconds × 2 cores; per wavelength sample where a ray carries all
@@ -203,33 +203,63 @@ def render(
                             rays_per_pixel=rays_per_pixel, supersample=supersample,
                             all_wavelengths=all_wavelengths, map_phase=map_phase,
                             wavelength_sampling=wavelength_sampling, pass_rays=pass_rays)
-    r = scene["render"]
-    settings = scene.core_settings()
-    settings["map_memory_limit_bytes"] = map_memory_limit()
-    n_threads = r["threads"] or None
-    t0 = time.perf_counter()
-    started = _dt.datetime.now(_dt.timezone.utc)
-    peak_scope = "render" if reset_peak_rss() else "process"
-    try:
-        core = _core.Renderer(scene.to_core_json(), json.dumps(settings), n_threads)
-    except ValueError as e:
-        raise SceneError(f"scene rejected by the core: {e}") from None
-    pass_size = int(r["pass_rays"])
+    job = RenderJob(scene)
+    pass_size = int(job.scene["render"]["pass_rays"])
     partial = False
-    label = description or scene.title or "render"
+    label = description or job.scene.title or "render"
     try:
-        with make_progress(progress, label, core.stats()["rays_total"]) as bar:
-            while not core.done:
-                traced = core.run_pass(pass_size)
-                bar.update(core.stats()["rays_done"])
+        with make_progress(progress, label, job.rays_total) as bar:
+            while not job.done:
+                traced = job.run_pass(pass_size)
+                bar.update(job.rays_done)
                 if traced == 0:
                     break
     except KeyboardInterrupt:
         partial = True
-    image = _finish(scene, core, settings, t0, started, partial, peak_scope)
+    image = job.image(partial=partial)
     if partial and on_interrupt == "raise":
         raise RenderInterrupted(image)
     return image
+
+
+class RenderJob:
+    """One render of an effective scene (see :func:`effective_scene`), run pass by pass
+    by the caller: :func:`render` loops over it; the viewer stops between passes when the
+    view changes. The image never depends on the pass sizes used."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        r = scene["render"]
+        self._settings = scene.core_settings()
+        self._settings["map_memory_limit_bytes"] = map_memory_limit()
+        self._t0 = time.perf_counter()
+        self._started = _dt.datetime.now(_dt.timezone.utc)
+        self._peak_scope = "render" if reset_peak_rss() else "process"
+        try:
+            self._core = _core.Renderer(scene.to_core_json(), json.dumps(self._settings), r["threads"] or None)
+        except ValueError as e:
+            raise SceneError(f"scene rejected by the core: {e}") from None
+
+    @property
+    def done(self) -> bool:
+        return bool(self._core.done)
+
+    @property
+    def rays_done(self) -> int:
+        return int(self._core.stats()["rays_done"])
+
+    @property
+    def rays_total(self) -> int:
+        return int(self._core.stats()["rays_total"])
+
+    def run_pass(self, max_rays: int) -> int:
+        """Traces about ``max_rays`` more rays (the interpreter released); 0 once done."""
+        return int(self._core.run_pass(int(max_rays)))
+
+    def image(self, partial: bool | None = None) -> Image:
+        """The image so far, with the full metadata (``partial`` unless every ray is traced)."""
+        partial = not self.done if partial is None else partial
+        return _finish(self.scene, self._core, self._settings, self._t0, self._started, partial, self._peak_scope)
 
 
 def _finish(scene: Scene, core: Any, settings: Mapping, t0: float, started: _dt.datetime, partial: bool,
