@@ -6,7 +6,9 @@
 #   2. cargo test (the workspace default member: the physics core);
 #   3. cargo clippy on the whole workspace, warnings as errors;
 #   4. a 45 s smoke run of the scene fuzzer (scripts/fuzz-smoke.sh; nightly Rust);
-#   5. pytest on tests/python.
+#   5. Chromium for the viewer's browser tests (apt-get, when missing and run as root;
+#      else those tests skip and say why);
+#   6. pytest on tests/python.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -25,6 +27,16 @@ echo "clippy: no warnings"
 
 say "fuzz smoke (45 s of the scene fuzzer; skipped without nightly Rust)"
 bash scripts/fuzz-smoke.sh
+
+say "Chromium for the browser tests (pytest -m browser)"
+if command -v chromium >/dev/null 2>&1; then
+    echo "chromium: $(command -v chromium)"
+elif [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    { apt-get install -y -q chromium || { apt-get update -q && apt-get install -y -q chromium; }; } >/dev/null \
+        || echo "could not install chromium: the browser tests will be skipped"
+else
+    echo "no chromium and not root (no apt-get install): the browser tests will be skipped"
+fi
 
 say "pytest tests/python"
 python -m pytest tests/python -ra

@@ -754,10 +754,50 @@ def _did_you_mean(word: str, choices: Sequence[str]) -> str:
     return _core.did_you_mean(word, list(choices))
 
 
+# --- view ----------------------------------------------------------------------------
+
+
+def add_view(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "view",
+        help="the interactive microscope in the browser (stage, polars, plates, Bertrand lens)",
+        description="Serve the interactive microscope for a scene (default: a 30 µm quartz section) on "
+        "http://127.0.0.1:PORT/ and open it in the browser. The page turns the stage, swings the polarizer, "
+        "analyzer, accessory plates and Bertrand lens in and out, and changes the mineral, section, thickness, "
+        "rock and lamp; every change is checked like the scene file. See docs/viewer.md.",
+    )
+    p.add_argument("scene", nargs="?", metavar="SCENE.toml", help="the scene (its files are the only ones "
+                   "the page can use)")
+    p.add_argument("--port", type=_count, default=8765, metavar="P", help="TCP port (default 8765; 0: any free)")
+    p.add_argument("--host", default=None, metavar="H",
+                   help="address to listen on (default 127.0.0.1, this machine only; another address makes "
+                   "the viewer reachable from the network, with a warning)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument("--save-dir", default=".", metavar="DIR", help="where Save writes its PNGs (default: .)")
+    p.set_defaults(func=cmd_view)
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from thinsection.viewer.server import serve
+
+    if not 0 <= args.port <= 65535:
+        raise CliError(f"--port {args.port}: must be 0-65535")
+    host = args.host or "127.0.0.1"
+    if args.host is not None and args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"{PROG}: warning: --host {args.host}: the viewer is reachable from other machines and has no "
+              "authentication; anyone who reaches it can render (but read no files)", file=sys.stderr)
+    save_dir = Path(args.save_dir)
+    if not save_dir.is_dir():
+        raise CliError(f"--save-dir '{save_dir}': not a directory")
+    _probe_writable("--save-dir", args.save_dir, save_dir)
+    serve(args.scene, host=host, port=args.port, open_browser=not args.no_browser, save_dir=save_dir)
+    return EXIT_OK
+
+
 # --- the program ---------------------------------------------------------------------
 
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    add_minerals, add_render, add_check, add_compensate, add_chart, add_paper]
+    add_minerals, add_render, add_check, add_compensate, add_chart, add_paper, add_view]
 """Functions that add one sub-command each (see the module docstring)."""
 
 

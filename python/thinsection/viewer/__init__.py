@@ -1,0 +1,22 @@
+"""The interactive microscope: ``thinsection view [SCENE.toml]``, a local web page with a
+rotating stage, polars, accessory plates, the Bertrand lens, minerals and rocks.
+
+- :mod:`thinsection.viewer.views`: a page's settings -> checked scenes, the work cap, the
+  progressive levels of a view (no web code);
+- :mod:`thinsection.viewer.server`: the Starlette/uvicorn server and its WebSocket
+  protocol;
+- ``static/``: the page (plain HTML, CSS and JavaScript; nothing from the network).
+
+See docs/viewer.md.
+"""
+
+from thinsection.viewer.views import ViewError, Viewer
+
+__all__ = ["ViewError", "Viewer", "serve"]
+
+
+def serve(*args, **kwargs):
+    """Runs the viewer (see :func:`thinsection.viewer.server.serve`)."""
+    from thinsection.viewer.server import serve as _serve
+
+    return _serve(*args, **kwargs)

@@ -1,0 +1,354 @@
+"""The viewer's web server: Starlette + uvicorn, one WebSocket per page.
+
+Protocol (JSON text from the page; JSON text or binary frames back):
+
+- page -> server: ``{"type": "view", "id": N, "settings": {key path: value}, "size": 512}``,
+  ``{"type": "save", "id": N}``, ``{"type": "toml", "id": N}``, ``{"type": "ping", "id": N}``.
+- server -> page: ``hello`` (the scene, the choices), ``error`` (``id``, one-line
+  ``message``), ``saved``, ``toml``, ``pong``, and frames: binary messages of a 4-byte
+  little-endian header length, a JSON header (``id``, ``level``, ``levels``, ``final``,
+  ``width``, ``height``, ``ms``, ``rays_done``, ``rays_total``) and the sRGB bytes
+  (height × width × 3, the renderer's ``Image.srgb``).
+
+Each page has one render at a time; a newer view supersedes the older between passes,
+and views that arrive while one is checked are coalesced (the newest wins). Passes of
+all pages take turns on one lock, so many pages share the cores and none starves the
+server. A page that goes away stops its render at the next pass.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import datetime as _dt
+import json
+import socket
+import struct
+import sys
+import threading
+import time
+import webbrowser
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from starlette.applications import Starlette
+from starlette.responses import FileResponse, JSONResponse, Response
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+from starlette.websockets import WebSocket, WebSocketDisconnect
+
+from thinsection.viewer.views import SIZES, ViewError, Viewer
+
+STATIC = Path(__file__).parent / "static"
+MAX_MESSAGE_BYTES = 64 * 1024
+MAX_CLIENTS = 16
+PREVIEW_INTERVAL_S = 0.25  # partial Monte Carlo estimates of the last level, at most this often
+
+
+@dataclass
+class _View:
+    id: int
+    settings: Any
+    size: Any
+
+
+class _Page:
+    """One connected page: its pending view, its last checked scene and converged image."""
+
+    def __init__(self, ws: WebSocket, app: ViewerApp) -> None:
+        self.ws, self.app = ws, app
+        self.pending: _View | None = None
+        self.save_ids: list[int] = []
+        self.wake = asyncio.Event()
+        self.scene = None  # the last view's scene (checked)
+        self.final: tuple[str, Any] | None = None  # (scene TOML, converged Image)
+        self.send_lock = asyncio.Lock()
+
+    async def send_json(self, data: dict) -> None:
+        async with self.send_lock:
+            await self.ws.send_text(json.dumps(data))
+
+    async def send_bytes(self, data: bytes) -> None:
+        async with self.send_lock:
+            await self.ws.send_bytes(data)
+
+    async def error(self, msg_id: Any, message: str) -> None:
+        await self.send_json({"type": "error", "id": msg_id if isinstance(msg_id, int) else None,
+                              "message": " ".join(str(message).split())})
+
+    # --- the render loop ---
+
+    async def run(self) -> None:
+        while True:
+            await self.wake.wait()
+            self.wake.clear()
+            while self.save_ids or self.pending is not None:
+                if self.save_ids:
+                    await self._save(self.save_ids.pop(0))
+                    continue
+                view, self.pending = self.pending, None
+                try:
+                    scene = await asyncio.to_thread(self.app.viewer.scene, view.settings, view.size)
+                except ViewError as e:
+                    await self.error(view.id, e)
+                    continue
+                self.scene = scene
+                await self._render(view, scene)
+
+    def _superseded(self, view: _View) -> bool:
+        return self.pending is not None
+
+    async def _render(self, view: _View, scene: Any) -> None:
+        from thinsection.render import RenderJob
+
+        t0 = time.perf_counter()
+        try:
+            levels = await asyncio.to_thread(self.app.viewer.levels, scene)
+        except ValueError as e:
+            await self.error(view.id, e)
+            return
+        for i, lv in enumerate(levels):
+            final = i == len(levels) - 1
+            if self._superseded(view):
+                return
+            try:
+                job = await asyncio.to_thread(RenderJob, lv)
+                image = await self._passes(job, view, i, len(levels), final, t0)
+            except (ValueError, RuntimeError) as e:
+                await self.error(view.id, e)
+                return
+            if image is None:
+                return
+            if final:
+                self.final = (lv.to_toml(), image)
+            await self._frame(view, i, len(levels), final, image, t0)
+
+    async def _passes(self, job: Any, view: _View | None, level: int, levels: int, final: bool, t0: float):
+        """Runs ``job`` to the end (None if a newer view came first); partial Monte Carlo
+        estimates of the last level go to the page as they improve."""
+        method = job.scene["render"]["method"]
+        size = max(1, -(-job.rays_total // 8)) if method == "analytic" else int(job.scene["render"]["pass_rays"])
+        last = time.perf_counter()
+        while not job.done:
+            if view is not None and self._superseded(view):
+                return None
+            async with self.app.cores:
+                traced = await asyncio.to_thread(job.run_pass, size)
+            if traced == 0:
+                break
+            if view is not None and final and method != "analytic" and not job.done and \
+                    time.perf_counter() - last > PREVIEW_INTERVAL_S:
+                last = time.perf_counter()
+                await self._frame(view, level, levels, False, await asyncio.to_thread(job.image), t0)
+        return await asyncio.to_thread(job.image)
+
+    async def _frame(self, view: _View, level: int, levels: int, final: bool, image: Any, t0: float) -> None:
+        rgb = await asyncio.to_thread(lambda: image.srgb.tobytes())
+        m = image.metadata
+        header = json.dumps({"type": "frame", "id": view.id, "level": level, "levels": levels, "final": final,
+                             "width": image.width, "height": image.height,
+                             "ms": round(1000 * (time.perf_counter() - t0), 1), "rays_done": m["rays_done"],
+                             "rays_total": m["rays_total"], "method": m["method"]}).encode()
+        await self.send_bytes(struct.pack("<I", len(header)) + header + rgb)
+
+    async def _save(self, msg_id: int) -> None:
+        from thinsection import io as _io
+        from thinsection.render import RenderJob, effective_scene
+
+        if self.scene is None:
+            await self.error(msg_id, "save: no view yet")
+            return
+        final_scene = effective_scene(self.scene)
+        toml = final_scene.to_toml()
+        if self.final is not None and self.final[0] == toml:
+            image = self.final[1]
+        else:
+            job = await asyncio.to_thread(RenderJob, final_scene)
+            image = await self._passes(job, None, 0, 1, True, time.perf_counter())
+            self.final = (toml, image)
+        name = self.app.next_name()
+        path = self.app.save_dir / name
+        try:
+            await asyncio.to_thread(_io.write_png, path, image.srgb, image.metadata)
+        except OSError as e:
+            await self.error(msg_id, f"save: cannot write '{path}' ({e.strerror or e})")
+            return
+        self.app.saved[name] = path
+        await self.send_json({"type": "saved", "id": msg_id, "file": str(path), "url": f"/saved/{name}"})
+
+    # --- messages ---
+
+    async def handle(self, text: str) -> None:
+        try:
+            msg = json.loads(text)
+        except (json.JSONDecodeError, RecursionError):
+            await self.error(None, "message: not JSON")
+            return
+        if not isinstance(msg, dict):
+            await self.error(None, "message: must be a JSON object")
+            return
+        msg_id = msg.get("id")
+        if msg_id is not None and (isinstance(msg_id, bool) or not isinstance(msg_id, int)):
+            await self.error(None, "id: must be an integer")
+            return
+        kind = msg.get("type")
+        if kind == "view":
+            self.pending = _View(msg_id or 0, msg.get("settings", {}), msg.get("size"))
+            self.wake.set()
+        elif kind == "save":
+            if len(self.save_ids) >= 4:
+                await self.error(msg_id, "save: four saves are already waiting")
+                return
+            self.save_ids.append(msg_id or 0)
+            self.wake.set()
+        elif kind == "toml":
+            if self.scene is None:
+                await self.error(msg_id, "toml: no view yet")
+                return
+            from thinsection.render import effective_scene
+
+            await self.send_json({"type": "toml", "id": msg_id, "text": effective_scene(self.scene).to_toml()})
+        elif kind == "ping":
+            await self.send_json({"type": "pong", "id": msg_id})
+        else:
+            await self.error(msg_id, f"type: {kind!r} is not one of 'view', 'save', 'toml', 'ping'")
+
+
+class ViewerApp:
+    """The Starlette application of one viewer (one scene, one save directory)."""
+
+    def __init__(self, viewer: Viewer, save_dir: Path) -> None:
+        self.viewer, self.save_dir = viewer, save_dir
+        self.cores = asyncio.Lock()  # one pass at a time, across pages
+        self.clients = 0
+        self.saved: dict[str, Path] = {}
+        self._count = 0
+        self.app = Starlette(routes=[
+            Route("/", self.index),
+            Route("/healthz", self.health),
+            Route("/saved/{name}", self.saved_file),
+            Mount("/static", app=StaticFiles(directory=STATIC)),
+            WebSocketRoute("/ws", self.websocket),
+        ])
+
+    def next_name(self) -> str:
+        self._count += 1
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        return f"view-{stamp}-{self._count}.png"
+
+    async def index(self, request) -> Response:
+        return FileResponse(STATIC / "index.html")
+
+    async def health(self, request) -> Response:
+        return JSONResponse({"ok": True, "clients": self.clients, "threads": threading.active_count()})
+
+    async def saved_file(self, request) -> Response:
+        path = self.saved.get(request.path_params["name"])
+        if path is None or not path.is_file():
+            return Response("not saved by this viewer", status_code=404)
+        return FileResponse(path, media_type="image/png")
+
+    def hello(self) -> dict:
+        from thinsection.minerals import BiaxialMineral, minerals
+        from thinsection.scene import CHOICES
+        from thinsection.viewer.views import ROCK_PRESETS
+
+        base = self.viewer.base
+        return {
+            "type": "hello", "origin": self.viewer.origin, "scene": base.to_dict(),
+            "rock": "rock" in base,
+            "minerals": [{"name": n, "kind": "biaxial" if isinstance(m, BiaxialMineral) else "uniaxial"}
+                         for n, m in minerals.items()] + [
+                {"name": m["name"], "kind": m.get("kind") or "uniaxial"} for m in base["mineral"]],
+            "sections": {"uniaxial": ["basal", "prism"],
+                         "biaxial": [c for c in CHOICES[("specimen", "section")] if c not in ("basal", "prism")]},
+            "accessories": list(CHOICES[("plate", "accessory")]),
+            "illuminants": list(CHOICES[("illuminant", "name")]),
+            "presets": ROCK_PRESETS, "sizes": list(SIZES),
+        }
+
+    async def websocket(self, ws: WebSocket) -> None:
+        if self.clients >= MAX_CLIENTS:
+            await ws.close(code=1013, reason="too many pages")
+            return
+        await ws.accept()
+        self.clients += 1
+        page = _Page(ws, self)
+        task = asyncio.create_task(page.run())
+        try:
+            await page.send_json(self.hello())
+            while True:
+                msg = await ws.receive()
+                if msg["type"] == "websocket.disconnect":
+                    break
+                text = msg.get("text")
+                if text is None:
+                    await page.error(None, "message: must be JSON text, not binary")
+                elif len(text) > MAX_MESSAGE_BYTES:
+                    await page.error(None, f"message: longer than {MAX_MESSAGE_BYTES} bytes")
+                else:
+                    await page.handle(text)
+                if task.done():  # the render loop failed: say so, keep the page
+                    exc = task.exception()
+                    await page.error(None, f"internal error: {exc}")
+                    task = asyncio.create_task(page.run())
+        except (WebSocketDisconnect, RuntimeError, OSError):
+            pass
+        finally:
+            self.clients -= 1
+            task.cancel()
+
+
+def make_app(scene_path: str | Path | None = None, save_dir: str | Path = ".") -> ViewerApp:
+    """The viewer application of a scene file (None: a 30 µm quartz section)."""
+    d = Path(save_dir)
+    if not d.is_dir():
+        raise ValueError(f"--save-dir '{d}': not a directory")
+    return ViewerApp(Viewer(scene_path), d)
+
+
+def warm_up() -> None:
+    """One tiny render, so that the first page's first frame pays no import or table set-up."""
+    from thinsection.render import render
+    from thinsection.scene import Scene
+
+    render(Scene(width=8, height=8, method="analytic", supersample=1), progress=False).srgb  # noqa: B018
+
+
+def bind(host: str, port: int) -> socket.socket:
+    """A listening socket (port 0: any free port); a one-line OSError when taken."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    s = socket.socket(family, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        s.bind((host, port))
+    except OSError as e:
+        s.close()
+        raise OSError(f"cannot listen on {host}:{port} ({e.strerror or e})") from None
+    s.listen(64)
+    return s
+
+
+def serve(scene_path: str | Path | None = None, host: str = "127.0.0.1", port: int = 8765,
+          open_browser: bool = True, save_dir: str | Path = ".") -> None:
+    """Runs the viewer until Ctrl-C."""
+    import uvicorn
+
+    viewer_app = make_app(scene_path, save_dir)
+    warm_up()
+    sock = bind(host, port)
+    real_port = sock.getsockname()[1]
+    shown = f"[{host}]" if ":" in host else host
+    url = f"http://{shown}:{real_port}/"
+    config = uvicorn.Config(viewer_app.app, log_level="warning", ws="websockets", ws_max_size=MAX_MESSAGE_BYTES,
+                            lifespan="off")
+    server = uvicorn.Server(config)
+    print(f"thinsection viewer: {url} ({viewer_app.viewer.origin}; saves to {Path(save_dir).resolve()}; "
+          f"Ctrl-C stops)", flush=True)
+    if open_browser:
+        threading.Timer(0.5, lambda: webbrowser.open(url)).start()
+    try:
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
+    print("thinsection viewer: stopped", file=sys.stderr)
