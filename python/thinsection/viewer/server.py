@@ -340,7 +340,7 @@ def serve(scene_path: str | Path | None = None, host: str = "127.0.0.1", port: i
     real_port = sock.getsockname()[1]
     shown = f"[{host}]" if ":" in host else host
     url = f"http://{shown}:{real_port}/"
-    config = uvicorn.Config(viewer_app.app, log_level="warning", ws="websockets", ws_max_size=MAX_MESSAGE_BYTES,
+    config = uvicorn.Config(viewer_app.app, log_level="warning", ws="auto", ws_max_size=MAX_MESSAGE_BYTES,
                             lifespan="off")
     server = uvicorn.Server(config)
     print(f"thinsection viewer: {url} ({viewer_app.viewer.origin}; saves to {Path(save_dir).resolve()}; "

@@ -1,0 +1,214 @@
+"""The viewer's server side: a page's settings checked by the scene schema (the same
+errors as `--set` and files), no file paths from the page, the work cap, rock conoscopy
+of the grain under the crosshair, and the server fuzzed over its WebSocket with malformed
+and hostile messages, floods, many pages and pages that leave mid-render."""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+import tomllib
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from urllib.request import urlopen
+
+import pytest
+from websockets.sync.client import connect
+
+from thinsection.rocks import grains
+from thinsection.scene import Scene, SceneError, parse_setting
+from thinsection.viewer.views import MAX_VIEW_WORK, ROCK_PRESETS, Viewer, ViewError, work
+from viewer_support import ROOT, viewer_server
+
+QUARTZ = ROOT / "examples" / "quartz-thin-section.toml"
+GRANITE = ROOT / "examples" / "granite.toml"
+
+
+@pytest.mark.parametrize("name", list(ROCK_PRESETS))
+def test_presets_are_the_example_rocks(name: str) -> None:
+    doc = tomllib.loads((ROOT / "examples" / f"{name}.toml").read_text())
+    assert ROCK_PRESETS[name]["rock"] == doc["rock"]
+    assert ROCK_PRESETS[name]["field_of_view_um"] == doc["film"]["field_of_view_um"]
+
+
+def test_settings_go_through_the_scene_schema() -> None:
+    v = Viewer(QUARTZ)
+    s = v.scene({"microscope.stage_deg": 30, "microscope.analyzer_deg": False, "plate": [{"accessory": "quarter_wave"}]})
+    assert s["microscope"]["stage_deg"] == 30.0 and s["microscope"]["analyzer_deg"] is False
+    assert s["film"]["width"] == 512 and s["plate"][0]["accessory"] == "quarter_wave"
+    assert v.scene({"microscope.mode": "conoscopic"})["film"]["width"] == 256
+    # a bad value: the error the file (and --set) gives, without the file's name
+    with pytest.raises(SceneError) as by_set:
+        Scene.load(QUARTZ, [parse_setting("microscope.stage_deg=abc")])
+    with pytest.raises(ViewError) as by_page:
+        v.scene({"microscope.stage_deg": "abc"})
+    assert str(by_page.value) == str(by_set.value).removeprefix(f"{QUARTZ}: ")
+
+
+@pytest.mark.parametrize("settings, size, match", [
+    ({"illuminant.file": "/etc/passwd"}, None, "cannot name files"),
+    ({"illuminant": {"file": "../../secret.csv"}}, None, "cannot name files"),
+    ({"rock.labels": "/etc/shadow", "rock.table": "x.csv"}, None, "cannot name files"),
+    ({"rock": {"ebsd": "/dev/zero"}}, None, "cannot name files"),
+    ({"film.width": 100000}, None, "film size"),
+    ({"render.threads": 1000}, None, "threads"),
+    ({"render.supersample": 64}, None, "at most"),
+    ({"render.method": "coherent", "render.rays_per_pixel": 2**24}, None, "at most"),
+    ({"wavelengths.samples": 4096}, None, "at most"),
+    ({"microscope.stage_deg": 1e400}, None, "stage_deg"),  # inf from JSON
+    ({"microscope.stage_deg": [1, 2]}, None, "stage_deg"),
+    ({"microscope.na": {"a": 1}}, None, "na"),
+    ({"specimen.mineral": "x" * 90}, None, "mineral"),
+    ({"": 1}, None, "key path"),
+    ({f"k{i}": 1 for i in range(100)}, None, "at most"),
+    ({"microscope.stage_deg": 0}, 100000, "size"),
+    ({"microscope.stage_deg": 0}, "512", "size"),
+    ({"microscope.stage_deg": 0}, True, "size"),
+    ([1, 2], None, "object"),
+    ("microscope.stage_deg=3", None, "object"),
+])
+def test_refused_settings(settings, size, match: str) -> None:
+    with pytest.raises(ViewError, match=match):
+        Viewer(QUARTZ).scene(settings, size)
+
+
+def test_work_cap_is_the_work_of_the_render() -> None:
+    s = Viewer(QUARTZ).scene({"render.supersample": 2}, 128)
+    assert work(s) == 128 * 128 * 4 * 81 <= MAX_VIEW_WORK
+
+
+def test_rock_conoscopy_is_the_grain_under_the_crosshair() -> None:
+    v = Viewer(GRANITE)
+    for stage in (0.0, 30.0):
+        s = v.scene({"microscope.mode": "conoscopic", "microscope.stage_deg": stage}, 128)
+        ortho = Scene.load(GRANITE, [("microscope.stage_deg", stage), ("film.width", 128), ("film.height", 128)])
+        g = grains(ortho)
+        gid = int(g.ids[64, 64])
+        entry = next(e for e in g.table if e["id"] == gid)
+        assert s.conoscopic and "rock" not in s
+        assert s["specimen"]["mineral"] == entry["mineral"]
+        assert s["specimen"]["euler_deg"] == pytest.approx(entry["euler_deg"])
+        assert s["specimen"]["thickness_um"] == ortho["rock"]["thickness_um"]
+
+
+def test_levels_end_with_the_scene_itself() -> None:
+    v = Viewer(QUARTZ)
+    s = v.scene({}, 256)
+    levels = v.levels(s)
+    assert levels[0]["film"]["width"] == 64 and levels[0]["wavelengths"]["samples"] == 16
+    assert levels[-1].to_toml() == __import__("thinsection.render", fromlist=["x"]).effective_scene(s).to_toml()
+
+
+# --- the server over its WebSocket ---
+
+
+def _recv(ws, timeout: float = 30.0):
+    m = ws.recv(timeout=timeout)
+    if isinstance(m, bytes):
+        n = struct.unpack("<I", m[:4])[0]
+        head = json.loads(m[4:4 + n])
+        assert len(m) - 4 - n == head["width"] * head["height"] * 3
+        return head
+    return json.loads(m)
+
+
+def _until(ws, pred, timeout: float = 60.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        m = _recv(ws, timeout)
+        if pred(m):
+            return m
+    raise AssertionError("no such message")
+
+
+def _ping(ws, i: int = 999) -> None:
+    ws.send(json.dumps({"type": "ping", "id": i}))
+    _until(ws, lambda m: m.get("type") == "pong" and m.get("id") == i, 30)
+
+
+HOSTILE = [
+    "not json", "[]", "3", "null", '"view"', "{}", '{"type": 5}', '{"type": "rm -rf /"}',
+    '{"type": "view", "id": "x"}', '{"type": "view", "id": true}', '{"type": "view", "id": 1, "settings": 7}',
+    '{"type": "view", "id": 1, "settings": {"illuminant.file": "/etc/passwd"}}',
+    '{"type": "view", "id": 1, "settings": {"illuminant": {"file": "/proc/self/environ"}}}',
+    '{"type": "view", "id": 1, "settings": {"rock.ebsd": "../../../../etc/hosts"}}',
+    '{"type": "view", "id": 1, "settings": {"microscope.stage_deg": 1e999}}',
+    '{"type": "view", "id": 1, "settings": {"microscope.stage_deg": NaN}}',
+    '{"type": "view", "id": 1, "settings": {"film.width": 99999999}}',
+    '{"type": "view", "id": 1, "settings": {"render.rays_per_pixel": 16777216, "render.method": "map"}}',
+    '{"type": "view", "id": 1, "settings": {"specimen.thickness_um": -5}}',
+    '{"type": "view", "id": 1, "settings": {"specimen.mineral": "\\u0000\\n"}}',
+    '{"type": "view", "id": 1, "settings": {"plate": [' + ",".join(['{"accessory": "quarter_wave"}'] * 200) + "]}}",
+    '{"type": "view", "id": 1, "size": -1}',
+    '{"type": "view", "id": 1, "settings": {"a.b.c.d.e.f.g": 1}}',
+    '{"type": "view", "id": 1, "settings": {"microscope": 5}}',
+    '{"type": "view", "id": 12345678901234567890123, "settings": {"plate.99.accessory": "x"}}',
+    "[" * 30000 + "]" * 30000,
+]
+
+
+def test_fuzzed_server_answers_and_keeps_serving(tmp_path: Path) -> None:
+    with viewer_server(QUARTZ, tmp_path) as (url, proc):
+        ws_url = url.replace("http", "ws") + "ws"
+        with connect(ws_url) as ws:
+            assert _recv(ws)["type"] == "hello"
+            for text in HOSTILE:
+                ws.send(text)
+                reply = _until(ws, lambda m: m.get("type") in ("error", "frame"), 30)
+                assert reply["type"] == "error" and reply["message"] and "\n" not in reply["message"], text[:80]
+            ws.send(b"\x00\x01binary")
+            assert _until(ws, lambda m: m.get("type") == "error")["message"].startswith("message: must be JSON text")
+            _ping(ws)
+            # a flood of views: the newest wins, the server still answers
+            for i in range(1, 401):
+                ws.send(json.dumps({"type": "view", "id": i, "size": 128,
+                                    "settings": {"microscope.stage_deg": i % 90}}))
+            last = _until(ws, lambda m: m.get("type") == "frame" and m["id"] == 400 and m["final"], 120)
+            assert last["width"] == 128
+            _ping(ws, 1000)
+            # saves and the TOML of the newest view
+            ws.send('{"type": "toml", "id": 5}')
+            toml = _until(ws, lambda m: m.get("type") == "toml")
+            assert "stage_deg = 40" in toml["text"]  # 400 % 90
+        # a message over the size limit closes that page only
+        with connect(ws_url) as ws:
+            _recv(ws)
+            ws.send(json.dumps({"type": "view", "settings": {"title": "x" * 100_000}}))
+            with pytest.raises(Exception):
+                for _ in range(5):
+                    _recv(ws, 10)
+        with connect(ws_url) as ws:
+            _recv(ws)
+            _ping(ws)
+        assert proc.poll() is None
+
+
+def test_many_pages_and_pages_that_leave_mid_render(tmp_path: Path) -> None:
+    with viewer_server(QUARTZ, tmp_path) as (url, proc):
+        ws_url = url.replace("http", "ws") + "ws"
+
+        def health():
+            with urlopen(url + "healthz", timeout=10) as r:
+                return json.loads(r.read())
+
+        threads_before = health()["threads"]
+        for i in range(6):  # leave while a 512² render (seconds) is running
+            with connect(ws_url) as ws:
+                _recv(ws)
+                ws.send(json.dumps({"type": "view", "id": 1, "settings": {"microscope.stage_deg": i}}))
+                _until(ws, lambda m: m.get("type") == "frame")
+
+        def one_page(i: int) -> dict:
+            with connect(ws_url) as ws:
+                _recv(ws)
+                ws.send(json.dumps({"type": "view", "id": 7, "size": 128, "settings": {"microscope.stage_deg": 10 * i}}))
+                return _until(ws, lambda m: m.get("type") == "frame" and m["final"], 120)
+
+        with ThreadPoolExecutor(5) as ex:
+            finals = list(ex.map(one_page, range(5)))
+        assert all(f["width"] == 128 and f["id"] == 7 for f in finals)
+        time.sleep(1.0)
+        h = health()
+        assert h["clients"] == 0 and h["threads"] <= threads_before + 40  # asyncio's bounded thread pool
+        assert proc.poll() is None
