@@ -1,6 +1,6 @@
 """The benchmark: thinsection's estimators against the paper's budget and Mitsuba 3.
 
-``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial]``
+``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|viewer]``
 (from the repository root; bench/README.md) measures, in one run on one machine:
 
 - per scene (the paper's Fig. 6 wedge and Fig. 5 conoscopic figures, and a
@@ -830,11 +830,18 @@ def _only(part: str, cfg: Config, out: Path) -> dict:
         log("start-up (fresh processes)")
         rep["startup"] = run_startup(cfg.startup_runs, log)
         rep.setdefault("definitions", {})["startup"] = su.DEFINITION
+    elif part == "viewer":
+        from . import viewer as vw
+
+        log("the viewer's latency (a server in a fresh process, over its WebSocket)")
+        rep["viewer"] = vw.measure(steps=10 if cfg.quick else 30, rounds=2 if cfg.quick else 3, log=log)
+        rep["viewer"]["git_commit"] = _git("rev-parse", "--short", "HEAD")
+        rep.setdefault("definitions", {})["viewer"] = vw.DEFINITION
     else:
         log("biaxial against uniaxial figures (fresh processes, interleaved)")
         rep["biaxial"] = run_biaxial(cfg, log)
         rep.setdefault("definitions", {})["biaxial"] = bx.DEFINITION
-    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part == "biaxial" else "")
+    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part != "startup" else "")
     rep[part]["machine"] = machine_info()
     rep["targets"] = evaluate_targets(rep)
     return rep
@@ -854,8 +861,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="regenerate this Markdown file (default: BENCHMARKS.md for a full run, none for --quick)")
     p.add_argument("--from-json", default=None, help="only regenerate the Markdown from an existing bench.json")
     p.add_argument("--mitsuba-variant", default=None, help="Mitsuba variant (default: best working)")
-    p.add_argument("--only", choices=["startup", "biaxial"], default=None,
-                   help="measure only this part (startup: under a minute; biaxial: about two), replace it in"
+    p.add_argument("--only", choices=["startup", "biaxial", "viewer"], default=None,
+                   help="measure only this part (startup: under a minute; biaxial: about two; viewer: the"
+                        " interactive viewer's latency, about two), replace it in"
                         " DIR/bench.json and regenerate the Markdown from that")
     p.add_argument("--startup-runs", type=int, default=7, help="fresh processes per start-up command (default 7)")
     args = p.parse_args(argv)

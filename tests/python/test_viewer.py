@@ -16,6 +16,7 @@ from urllib.request import urlopen
 import pytest
 from websockets.sync.client import connect
 
+from thinsection.render import effective_scene
 from thinsection.rocks import grains
 from thinsection.scene import Scene, SceneError, parse_setting
 from thinsection.viewer.views import MAX_VIEW_WORK, ROCK_PRESETS, Viewer, ViewError, work
@@ -95,9 +96,9 @@ def test_rock_conoscopy_is_the_grain_under_the_crosshair() -> None:
 def test_levels_end_with_the_scene_itself() -> None:
     v = Viewer(QUARTZ)
     s = v.scene({}, 256)
-    levels = v.levels(s)
+    levels = [make() for make in v.levels(s)]
     assert levels[0]["film"]["width"] == 64 and levels[0]["wavelengths"]["samples"] == 16
-    assert levels[-1].to_toml() == __import__("thinsection.render", fromlist=["x"]).effective_scene(s).to_toml()
+    assert levels[-1].to_toml() == effective_scene(s).to_toml()
 
 
 # --- the server over its WebSocket ---

@@ -107,11 +107,12 @@ class _Page:
         except ValueError as e:
             await self.error(view.id, e)
             return
-        for i, lv in enumerate(levels):
+        for i, make in enumerate(levels):
             final = i == len(levels) - 1
             if self._superseded(view):
                 return
             try:
+                lv = await asyncio.to_thread(make)
                 job = await asyncio.to_thread(RenderJob, lv)
                 image = await self._passes(job, view, i, len(levels), final, t0)
             except (ValueError, RuntimeError) as e:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import copy
 import math
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -160,23 +160,26 @@ class Viewer:
 
     # --- progressive levels ---
 
-    def levels(self, scene: Scene) -> list[Scene]:
-        """The renders of one view, quick to converged: a coarse film (1/4 of the side,
-        analytic, :data:`COARSE_SAMPLES` wavelengths), the full film the same way, then the
-        scene itself (what Save writes and ``thinsection render`` re-renders)."""
+    def levels(self, scene: Scene) -> list[Callable[[], Scene]]:
+        """The renders of one view, quick to converged, each built when its turn comes
+        (a rock's scene is regenerated each time): a coarse film (1/4 of the side, analytic,
+        :data:`COARSE_SAMPLES` wavelengths), the full film the same way where the scene
+        costs more than twice that, then the scene itself (what Save writes and
+        ``thinsection render`` re-renders)."""
         from thinsection.render import effective_scene
 
-        final = effective_scene(scene)
         f, w = scene["film"], scene["wavelengths"]
-        quick: dict[str, Any] = {"method": "analytic", "supersample": 1}
-        if w["samples"] > COARSE_SAMPLES and "line_nm" not in scene["illuminant"]:
+        quick: dict[str, Any] = {"method": "analytic", "supersample": 1, "pass_rays": 1}  # passes: the viewer's
+        samples = w["samples"]
+        if samples > COARSE_SAMPLES and "line_nm" not in scene["illuminant"]:
             quick["wavelengths"] = (w["start_nm"], w["end_nm"], COARSE_SAMPLES)
+            samples = COARSE_SAMPLES
         side = max(32, f["width"] // COARSE_DIVISOR)
-        out = [effective_scene(scene.replace(width=side, height=side, **quick))]
-        full = effective_scene(scene.replace(**quick))
-        if side < f["width"] and work(final) > 2 * work(full):
-            out.append(full)
-        out.append(final)
+        out: list[Callable[[], Scene]] = [lambda: scene.replace(width=side, height=side, **quick)]
+        full_work = scene.lit_pixels * samples * (1.0 + 0.7 * len(scene["plate"]))
+        if side < f["width"] and work(scene) > 2 * full_work:
+            out.append(lambda: scene.replace(**quick))
+        out.append(lambda: effective_scene(scene))
         return out
 
 

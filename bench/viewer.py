@@ -1,0 +1,199 @@
+"""The viewer's latency (issue 15), server side: a real ``thinsection view`` server in a
+fresh process, driven over its WebSocket from this process on the same machine.
+
+- **Stage drag**, 512² orthoscopic, a single crystal (the 30 µm quartz section) and a
+  rock of ≥ 200 grains: the page sends a new stage angle as soon as the frame of the last
+  one arrives (a drag that never waits for refinement); frames/s = drag steps over their
+  wall time, the first frame of each step (the coarse level) counted. Also the time to the
+  full-film frame and to the converged image of one step.
+- **Conoscopic figure**, 256²: the time from the request to the first frame and to the
+  converged image.
+
+Target (issue 15): drag ≥ 20 frames/s; conoscopic first frame ≤ 150 ms, converged ≤ 1 s.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TARGET_FPS = 20.0
+TARGET_CONO_FIRST_S = 0.150
+TARGET_CONO_CONVERGED_S = 1.0
+
+# A rock of ≥ 200 grains in the field: the granite preset with 100 µm grains in its 2 mm field
+# (analytic, 2 × 2 points per pixel when converged).
+ROCK_SETTINGS = {"rock.grain_size_um": 100, "render.supersample": 2}
+SCENES = {
+    "quartz": ("examples/quartz-thin-section.toml", {}),
+    "rock": ("examples/granite.toml", ROCK_SETTINGS),
+    # converged: the deterministic analytic figure, one point per pixel (the example's own
+    # coherent 16 rays per pixel with every wavelength takes minutes at 256²)
+    "conoscopic": ("examples/quartz-conoscopic.toml", {"render.method": "analytic", "render.supersample": 1}),
+}
+
+DEFINITION = (
+    "viewer (issue 15): a `thinsection view` server in a fresh process, its WebSocket driven from the benchmark"
+    " process on the same machine (localhost); times from sending a view to receiving its frame (sRGB bytes),"
+    " so they include the scene check, the render levels, the colour conversion and the transfer. Drag: a new"
+    " stage angle (+1°) sent as soon as the first frame of the last arrives; frames/s = steps / wall time."
+    " Conoscopic: request to first frame, and to the converged image; median of the rounds"
+)
+
+
+def _start(scene: str):
+    cmd = [sys.executable, "-m", "thinsection", "view", scene, "--no-browser", "--port", "0",
+           "--save-dir", tempfile.gettempdir()]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, cwd=ROOT)
+    line = proc.stdout.readline()
+    m = re.search(r"http://(\S+)/", line)
+    if not m:
+        proc.kill()
+        raise RuntimeError(f"the viewer did not start: {line!r}")
+    return proc, f"ws://{m.group(1)}/ws"
+
+
+def _frame(ws, timeout: float = 300.0) -> dict | None:
+    m = ws.recv(timeout=timeout)
+    if isinstance(m, bytes):
+        n = struct.unpack("<I", m[:4])[0]
+        return json.loads(m[4:4 + n])
+    msg = json.loads(m)
+    if msg.get("type") == "error":
+        raise RuntimeError(f"viewer error: {msg['message']}")
+    return None
+
+
+def _wait(ws, view_id: int, final: bool) -> dict:
+    while True:
+        f = _frame(ws)
+        if f and f["id"] == view_id and (f["final"] or not final):
+            return f
+
+
+def _drag(ws_url: str, settings: dict, steps: int) -> dict[str, Any]:
+    from websockets.sync.client import connect
+
+    with connect(ws_url, max_size=None) as ws:
+        ws.recv()  # hello
+        i = 0
+
+        def send(stage: float) -> int:
+            nonlocal i
+            i += 1
+            ws.send(json.dumps({"type": "view", "id": i, "size": 512,
+                                "settings": {**settings, "microscope.stage_deg": stage}}))
+            return i
+
+        t0 = time.perf_counter()
+        first = _wait(ws, send(0.0), False)
+        first_s = time.perf_counter() - t0
+        full = None
+        while True:  # one step to convergence: the full-film quick frame and the converged one
+            f = _frame(ws)
+            if f and f["id"] == i and f["width"] == 512 and full is None:
+                full = time.perf_counter() - t0
+            if f and f["id"] == i and f["final"]:
+                converged = time.perf_counter() - t0
+                break
+        sizes = []
+        t0 = time.perf_counter()
+        for k in range(steps):  # the drag: each step waits for the first frame of the last only
+            f = _wait(ws, send(float(k + 1)), False)
+            sizes.append(f["width"])
+        wall = time.perf_counter() - t0
+    return {"fps": steps / wall, "steps": steps, "drag_frame_width": statistics.median(sizes),
+            "first_frame_s": first_s, "full_film_s": full, "converged_s": converged,
+            "levels": first["levels"]}
+
+
+def _cono(ws_url: str, settings: dict, rounds: int) -> dict[str, Any]:
+    from websockets.sync.client import connect
+
+    firsts, finals = [], []
+    with connect(ws_url, max_size=None) as ws:
+        ws.recv()
+        for r in range(rounds):
+            t0 = time.perf_counter()
+            ws.send(json.dumps({"type": "view", "id": r + 1, "size": 256,
+                                "settings": {**settings, "microscope.stage_deg": 10.0 * r}}))
+            f = _wait(ws, r + 1, False)
+            firsts.append(time.perf_counter() - t0)
+            first_width = f["width"]
+            f = _wait(ws, r + 1, True)
+            finals.append(time.perf_counter() - t0)
+    return {"first_frame_s": statistics.median(firsts), "converged_s": statistics.median(finals),
+            "first_frame_width": first_width, "method": f["method"], "rounds": rounds,
+            "first_all_s": firsts, "converged_all_s": finals}
+
+
+def _grain_count(scene: str, settings: dict) -> int:
+    from thinsection.rocks import grains
+    from thinsection.scene import Scene
+
+    s = Scene.load(ROOT / scene, [*settings.items(), ("film.width", 512), ("film.height", 512)])
+    return sum(1 for g in grains(s).table if g["area_px"] > 0)
+
+
+def measure(steps: int = 30, rounds: int = 3, log=print) -> dict[str, Any]:
+    out: dict[str, Any] = {"load_before": os.getloadavg()[0], "cores": os.cpu_count(),
+                           "date": time.strftime("%Y-%m-%d %H:%M:%S %z")}
+    for name, (scene, settings) in SCENES.items():
+        log(f"viewer: {name} ({scene})")
+        proc, url = _start(scene)
+        try:
+            if name == "conoscopic":
+                out[name] = _cono(url, settings, rounds)
+            else:
+                out[name] = _drag(url, settings, steps)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=30)
+        out[name]["scene"] = scene
+        out[name]["settings"] = settings
+    out["rock"]["grains"] = _grain_count(*SCENES["rock"])
+    out["load_after"] = os.getloadavg()[0]
+    out["targets"] = {
+        "drag_fps": min(out["quartz"]["fps"], out["rock"]["fps"]) >= TARGET_FPS,
+        "cono_first": out["conoscopic"]["first_frame_s"] <= TARGET_CONO_FIRST_S,
+        "cono_converged": out["conoscopic"]["converged_s"] <= TARGET_CONO_CONVERGED_S,
+    }
+    return out
+
+
+def section(v: dict) -> list[str]:
+    """The BENCHMARKS.md section of a measurement."""
+    q, r, c = v["quartz"], v["rock"], v["conoscopic"]
+    ok = lambda met: "met" if met else "**missed**"  # noqa: E731
+    m = v.get("machine", {})
+    L = ["## The interactive viewer (issue 15)", "",
+         f"Measured by `{v.get('command', 'python -m bench --only viewer')}` on {v['date']}, "
+         f"{m.get('cpu_model', '?')}, {v['cores']} cores (git {v.get('git_commit', '?')}); 1-minute load average "
+         f"{v['load_before']:.2f} before, {v['load_after']:.2f} after (other processes share the cores). Server side: "
+         "a `thinsection view` server in a fresh process driven over its WebSocket on localhost, so the times include "
+         "the scene check, the render, the colour conversion and the transfer of the sRGB frame.", "",
+         "| view | measured | target | |", "|---|---|---|---|",
+         f"| stage drag, 512² quartz section | {q['fps']:.1f} frames/s (drag frames {q['drag_frame_width']:.0f}² px, "
+         f"upscaled) | ≥ {TARGET_FPS:g} frames/s | {ok(q['fps'] >= TARGET_FPS)} |",
+         f"| stage drag, 512² rock ({r['grains']} grains) | {r['fps']:.1f} frames/s (drag frames "
+         f"{r['drag_frame_width']:.0f}² px) | ≥ {TARGET_FPS:g} frames/s | {ok(r['fps'] >= TARGET_FPS)} |",
+         f"| 256² conoscopic figure, first frame | {1000 * c['first_frame_s']:.0f} ms ({c['first_frame_width']}² px) "
+         f"| ≤ {1000 * TARGET_CONO_FIRST_S:.0f} ms | {ok(c['first_frame_s'] <= TARGET_CONO_FIRST_S)} |",
+         f"| 256² conoscopic figure, converged ({c['method']}) | {c['converged_s']:.2f} s | "
+         f"≤ {TARGET_CONO_CONVERGED_S:g} s | {ok(c['converged_s'] <= TARGET_CONO_CONVERGED_S)} |", "",
+         "One stage step to convergence (512², from the request): "
+         f"quartz first frame {1000 * q['first_frame_s']:.0f} ms, full film {q['full_film_s']:.2f} s, converged "
+         f"{q['converged_s']:.2f} s; rock first frame {1000 * r['first_frame_s']:.0f} ms, full film "
+         f"{r['full_film_s']:.2f} s, converged {r['converged_s']:.2f} s.", ""]
+    return L
