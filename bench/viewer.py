@@ -2,10 +2,12 @@
 fresh process, driven over its WebSocket from this process on the same machine.
 
 - **Stage drag**, 512² orthoscopic, a single crystal (the 30 µm quartz section) and a
-  rock of ≥ 200 grains: the page sends a new stage angle as soon as the frame of the last
-  one arrives (a drag that never waits for refinement); frames/s = drag steps over their
-  wall time, the first frame of each step (the coarse level) counted. Also the time to the
-  full-film frame and to the converged image of one step.
+  rock of ≥ 200 grains: once the first view has converged and its stage basis is rendered
+  (:mod:`thinsection.viewer.stage`), the page sends a new stage angle as soon as the frame
+  of the last one arrives (a drag that never waits for refinement); frames/s = drag steps
+  over their wall time, the first frame of each step counted (512², from the basis). Also
+  the times of the first view: to its first frame, the full film, the converged image and
+  the stage basis.
 - **Conoscopic figure**, 256²: the time from the request to the first frame and to the
   converged image.
 
@@ -107,14 +109,21 @@ def _drag(ws_url: str, settings: dict, steps: int) -> dict[str, Any]:
             if f and f["id"] == i and f["final"]:
                 converged = time.perf_counter() - t0
                 break
-        sizes = []
+        while True:  # the stage basis, rendered once the view has converged
+            m = ws.recv(timeout=600)
+            if isinstance(m, str) and json.loads(m).get("type") == "stage_ready":
+                basis = time.perf_counter() - t0
+                break
+        sizes, methods = [], []
         t0 = time.perf_counter()
         for k in range(steps):  # the drag: each step waits for the first frame of the last only
             f = _wait(ws, send(float(k + 1)), False)
             sizes.append(f["width"])
+            methods.append(f["method"])
         wall = time.perf_counter() - t0
     return {"fps": steps / wall, "steps": steps, "drag_frame_width": statistics.median(sizes),
-            "first_frame_s": first_s, "full_film_s": full, "converged_s": converged,
+            "drag_frames_from_basis": methods.count("stage basis"),
+            "first_frame_s": first_s, "full_film_s": full, "converged_s": converged, "basis_ready_s": basis,
             "levels": first["levels"]}
 
 
@@ -184,16 +193,21 @@ def section(v: dict) -> list[str]:
          "a `thinsection view` server in a fresh process driven over its WebSocket on localhost, so the times include "
          "the scene check, the render, the colour conversion and the transfer of the sRGB frame.", "",
          "| view | measured | target | |", "|---|---|---|---|",
-         f"| stage drag, 512² quartz section | {q['fps']:.1f} frames/s (drag frames {q['drag_frame_width']:.0f}² px, "
-         f"upscaled) | ≥ {TARGET_FPS:g} frames/s | {ok(q['fps'] >= TARGET_FPS)} |",
-         f"| stage drag, 512² rock ({r['grains']} grains) | {r['fps']:.1f} frames/s (drag frames "
-         f"{r['drag_frame_width']:.0f}² px) | ≥ {TARGET_FPS:g} frames/s | {ok(r['fps'] >= TARGET_FPS)} |",
+         f"| stage drag, 512² quartz section | {q['fps']:.1f} frames/s ({q['drag_frame_width']:.0f}² px, "
+         f"{q['drag_frames_from_basis']}/{q['steps']} from the stage basis) | ≥ {TARGET_FPS:g} frames/s | "
+         f"{ok(q['fps'] >= TARGET_FPS)} |",
+         f"| stage drag, 512² rock ({r['grains']} grains) | {r['fps']:.1f} frames/s ({r['drag_frame_width']:.0f}² px, "
+         f"{r['drag_frames_from_basis']}/{r['steps']} from the stage basis) | ≥ {TARGET_FPS:g} frames/s | "
+         f"{ok(r['fps'] >= TARGET_FPS)} |",
          f"| 256² conoscopic figure, first frame | {1000 * c['first_frame_s']:.0f} ms ({c['first_frame_width']}² px) "
          f"| ≤ {1000 * TARGET_CONO_FIRST_S:.0f} ms | {ok(c['first_frame_s'] <= TARGET_CONO_FIRST_S)} |",
          f"| 256² conoscopic figure, converged ({c['method']}) | {c['converged_s']:.2f} s | "
          f"≤ {TARGET_CONO_CONVERGED_S:g} s | {ok(c['converged_s'] <= TARGET_CONO_CONVERGED_S)} |", "",
-         "One stage step to convergence (512², from the request): "
+         "The first view (512², from the request): "
          f"quartz first frame {1000 * q['first_frame_s']:.0f} ms, full film {q['full_film_s']:.2f} s, converged "
-         f"{q['converged_s']:.2f} s; rock first frame {1000 * r['first_frame_s']:.0f} ms, full film "
-         f"{r['full_film_s']:.2f} s, converged {r['converged_s']:.2f} s.", ""]
+         f"{q['converged_s']:.2f} s, stage basis ready {q['basis_ready_s']:.2f} s; rock first frame "
+         f"{1000 * r['first_frame_s']:.0f} ms, full film {r['full_film_s']:.2f} s, converged "
+         f"{r['converged_s']:.2f} s, stage basis ready {r['basis_ready_s']:.2f} s. Before its stage basis is ready"
+         " (and for a rock in conoscopy, whose grain under the crosshair changes with the stage) a drag step gets"
+         " the coarse level: a new scene each step, which for a rock means generating its grain map again.", ""]
     return L

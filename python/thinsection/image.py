@@ -116,12 +116,17 @@ class Image:
         """Encoded sRGB, uint8 (height, width, 3), with the display exposure and clipping of
         ``metadata["colour"]``."""
         if self._srgb is None:
-            c = self._meta["colour"]
-            f = _colour.xyz_to_srgb(self.xyz, c["illuminant"], exposure=c["exposure"], clip=c["clip"],
-                                    wavelengths_nm=self._wl, adaptation=c["adaptation"])
-            self._srgb = _colour.srgb_to_uint8(f)
+            self._srgb = self.encode(self.xyz)
             self._srgb.setflags(write=False)
         return self._srgb
+
+    def encode(self, xyz: np.ndarray) -> np.ndarray:
+        """Encoded sRGB (uint8) of XYZ values with this image's display pipeline (lamp,
+        exposure, clipping, adaptation): :attr:`srgb` is ``encode(xyz)``."""
+        c = self._meta["colour"]
+        f = _colour.xyz_to_srgb(xyz, c["illuminant"], exposure=c["exposure"], clip=c["clip"],
+                                wavelengths_nm=self._wl, adaptation=c["adaptation"])
+        return _colour.srgb_to_uint8(f)
 
     def with_display(self, exposure: float | None = None, clip: str | None = None) -> Image:
         """The same spectral image with another display exposure or clipping."""

@@ -134,8 +134,20 @@ def test_screenshot_of_a_rock(chromium, tmp_path: Path) -> None:
         page, errors = _open(chromium, url)
         page.select_option("#size", "256")
         wait_converged(page, 120)
+        # the stage basis: a turn shows at once, turned by the page, close to the render that follows
+        page.wait_for_function("() => window.viewer.stageReady", timeout=120000)
+        page.evaluate("() => { window.viewer.keepTurned = true; }")
         _press(page, "Shift+ArrowRight", 3)
+        page.wait_for_function("() => window.viewer.turned && window.viewer.turned.id === window.viewer.sent",
+                               timeout=60000)
         wait_converged(page, 120)
+        turned = np.array(page.evaluate("() => Array.from(window.viewer.turned.data)"), dtype=np.int16)
+        final = np.array(page.evaluate("() => Array.from(document.getElementById('image').getContext('2d')"
+                                       ".getImageData(0, 0, 256, 256).data)"), dtype=np.int16)
+        yy, xx = np.mgrid[0:256, 0:256]
+        field = (np.hypot(yy - 127.5, xx - 127.5) < 120).ravel()
+        d = np.abs(turned - final).reshape(-1, 4)[:, :3].max(axis=1)[field]
+        assert (d <= 12).mean() > 0.85, (d <= 12).mean()  # 16 against 81 wavelengths; grain boundaries
         _press(page, "g")
         head = wait_converged(page, 120)
         assert head["width"] == 256 and page.text_content("#stage-value") == "30.0°"

@@ -5,10 +5,17 @@ Protocol (JSON text from the page; JSON text or binary frames back):
 - page -> server: ``{"type": "view", "id": N, "settings": {key path: value}, "size": 512}``,
   ``{"type": "save", "id": N}``, ``{"type": "toml", "id": N}``, ``{"type": "ping", "id": N}``.
 - server -> page: ``hello`` (the scene, the choices), ``error`` (``id``, one-line
-  ``message``), ``saved``, ``toml``, ``pong``, and frames: binary messages of a 4-byte
-  little-endian header length, a JSON header (``id``, ``level``, ``levels``, ``final``,
-  ``width``, ``height``, ``ms``, ``rays_done``, ``rays_total``) and the sRGB bytes
+  ``message``), ``saved``, ``toml``, ``pong``, ``stage_ready`` (the view's stage basis is
+  rendered), and frames: binary messages of a 4-byte little-endian header length, a JSON
+  header (``id``, ``level``, ``levels``, ``final``, ``width``, ``height``, ``ms``,
+  ``rays_done``, ``rays_total``, ``method``; ``turn_deg`` for a stage-basis frame, which is
+  in the specimen's frame: the page turns it by that angle) and the sRGB bytes
   (height × width × 3, the renderer's ``Image.srgb``).
+
+Once a view has converged, its stage basis is rendered in the idle time (a few quick
+renders, :mod:`thinsection.viewer.stage`); then a view that differs only in the stage
+angle gets a frame from the basis at once, checked by the schema for its stage angle
+alone, and is rendered for real when the stage has rested for :data:`SETTLE_S`.
 
 Each page has one render at a time; a newer view supersedes the older between passes,
 and views that arrive while one is checked are coalesced (the newest wins). Passes of
@@ -43,6 +50,7 @@ STATIC = Path(__file__).parent / "static"
 MAX_MESSAGE_BYTES = 64 * 1024
 MAX_CLIENTS = 16
 PREVIEW_INTERVAL_S = 0.25  # partial Monte Carlo estimates of the last level, at most this often
+SETTLE_S = 0.2  # after a stage-basis frame, the stage must rest this long before the view is rendered
 
 
 @dataclass
@@ -53,15 +61,20 @@ class _View:
 
 
 class _Page:
-    """One connected page: its pending view, its last checked scene and converged image."""
+    """One connected page: its pending view, its last checked scene and converged image,
+    and the stage basis of its view (:mod:`thinsection.viewer.stage`)."""
 
     def __init__(self, ws: WebSocket, app: ViewerApp) -> None:
         self.ws, self.app = ws, app
         self.pending: _View | None = None
         self.save_ids: list[int] = []
         self.wake = asyncio.Event()
-        self.scene = None  # the last view's scene (checked)
+        self.view: _View | None = None  # the newest view shown
+        self.scene = None  # the checked scene of scene_view
+        self.scene_view: _View | None = None
         self.final: tuple[str, Any] | None = None  # (scene TOML, converged Image)
+        self.basis: tuple[str, Any] | None = None  # (stage key, StageBasis)
+        self.building: dict[str, Any] | None = None  # the stage basis being rendered
         self.send_lock = asyncio.Lock()
 
     async def send_json(self, data: dict) -> None:
@@ -82,23 +95,101 @@ class _Page:
         while True:
             await self.wake.wait()
             self.wake.clear()
-            while self.save_ids or self.pending is not None:
-                if self.save_ids:
-                    await self._save(self.save_ids.pop(0))
-                    continue
-                view, self.pending = self.pending, None
+            while True:
                 try:
-                    scene = await asyncio.to_thread(self.app.viewer.scene, view.settings, view.size)
-                except ViewError as e:
-                    await self.error(view.id, e)
+                    if self.save_ids:
+                        await self._save(self.save_ids.pop(0))
+                    elif self.pending is not None:
+                        view, self.pending = self.pending, None
+                        await self._show(view)
+                    elif self.building is not None and not await self._build_basis():
+                        continue  # interrupted by a newer message
+                    else:
+                        break
+                except (asyncio.CancelledError, WebSocketDisconnect):
+                    raise
+                except Exception as e:  # a bug, not the page's fault: say so, keep serving
+                    self.building = None
+                    await self.error(None, f"internal error: {type(e).__name__}: {e}")
+
+    def _busy(self) -> bool:
+        """A newer view or a save is waiting: stop between passes."""
+        return self.pending is not None or bool(self.save_ids)
+
+    async def _show(self, view: _View) -> None:
+        viewer = self.app.viewer
+        key = await asyncio.to_thread(viewer.stage_key, view.settings, view.size)
+        first = 0
+        if key is not None and self.basis is not None and self.basis[0] == key:
+            # only the stage differs from the view the basis is of: a frame at once
+            try:
+                stage = viewer.check_stage(view.settings.get("microscope.stage_deg",
+                                                             viewer.base["microscope"]["stage_deg"]))
+            except ViewError as e:
+                await self.error(view.id, e)
+                return
+            self.view = view
+            await self._stage_frame(view, stage)
+            self.wake.clear()
+            if self._busy():
+                return
+            try:  # refine once the stage rests
+                await asyncio.wait_for(self.wake.wait(), SETTLE_S)
+                return
+            except asyncio.TimeoutError:
+                first = 1  # the basis frame stands for the coarse level
+        try:
+            scene = await asyncio.to_thread(viewer.scene, view.settings, view.size)
+        except ViewError as e:
+            await self.error(view.id, e)
+            return
+        self.view, self.scene, self.scene_view = view, scene, view
+        if await self._render(view, scene, first) and key is not None and \
+                (self.basis is None or self.basis[0] != key) and \
+                (self.building is None or self.building["key"] != key):
+            angles, makers = viewer.basis_scenes(scene)
+            self.building = {"key": key, "angles": angles, "makers": makers, "images": {}}
+
+    async def _stage_frame(self, view: _View, stage: float) -> None:
+        t0 = time.perf_counter()
+        basis = self.basis[1]
+        rgb = await asyncio.to_thread(lambda: basis.specimen_srgb(stage).tobytes())
+        h, w = basis.shape
+        header = json.dumps({"type": "frame", "id": view.id, "level": 0, "levels": 1, "final": False,
+                             "width": w, "height": h, "ms": round(1000 * (time.perf_counter() - t0), 1),
+                             "rays_done": 0, "rays_total": 0, "method": "stage basis", "turn_deg": stage}).encode()
+        await self.send_bytes(struct.pack("<I", len(header)) + header + rgb)
+
+    async def _build_basis(self) -> bool:
+        """Renders the stage basis of the newest converged view, a render at a time;
+        False if a newer message came first (it resumes later)."""
+        from thinsection.render import RenderJob
+        from thinsection.viewer.stage import StageBasis
+
+        b = self.building
+        try:
+            for i, make in enumerate(b["makers"]):
+                if i in b["images"]:
                     continue
-                self.scene = scene
-                await self._render(view, scene)
+                if self._busy():
+                    return False
+                job = await asyncio.to_thread(RenderJob, await asyncio.to_thread(make))
+                image = await self._passes(job, None, 0, 1, False, time.perf_counter())
+                if image is None:
+                    return False
+                b["images"][i] = image
+            basis = await asyncio.to_thread(StageBasis, [b["images"][i] for i in range(len(b["angles"]))],
+                                            b["angles"])
+        except (ValueError, RuntimeError) as e:
+            self.building = None
+            await self.error(None, f"stage basis: {e}")
+            return True
+        self.basis, self.building = (b["key"], basis), None
+        await self.send_json({"type": "stage_ready", "renders": len(b["angles"])})
+        return True
 
-    def _superseded(self, view: _View) -> bool:
-        return self.pending is not None
-
-    async def _render(self, view: _View, scene: Any) -> None:
+    async def _render(self, view: _View, scene: Any, first: int = 0) -> bool:
+        """The levels of a view from ``first``; True if it converged."""
         from thinsection.render import RenderJob
 
         t0 = time.perf_counter()
@@ -106,32 +197,36 @@ class _Page:
             levels = await asyncio.to_thread(self.app.viewer.levels, scene)
         except ValueError as e:
             await self.error(view.id, e)
-            return
+            return False
         for i, make in enumerate(levels):
+            if i < first:
+                continue
             final = i == len(levels) - 1
-            if self._superseded(view):
-                return
+            if self._busy():
+                return False
             try:
                 lv = await asyncio.to_thread(make)
                 job = await asyncio.to_thread(RenderJob, lv)
                 image = await self._passes(job, view, i, len(levels), final, t0)
             except (ValueError, RuntimeError) as e:
                 await self.error(view.id, e)
-                return
+                return False
             if image is None:
-                return
+                return False
             if final:
                 self.final = (lv.to_toml(), image)
             await self._frame(view, i, len(levels), final, image, t0)
+        return True
 
     async def _passes(self, job: Any, view: _View | None, level: int, levels: int, final: bool, t0: float):
-        """Runs ``job`` to the end (None if a newer view came first); partial Monte Carlo
-        estimates of the last level go to the page as they improve."""
+        """Runs ``job`` to the end (None if a newer message came first); partial Monte Carlo
+        estimates of a view's last level go to the page as they improve. ``view`` None: a
+        save or a basis render."""
         method = job.scene["render"]["method"]
         size = max(1, -(-job.rays_total // 8)) if method == "analytic" else int(job.scene["render"]["pass_rays"])
         last = time.perf_counter()
         while not job.done:
-            if view is not None and self._superseded(view):
+            if self._busy() and not (view is None and final):  # a save runs to its end
                 return None
             async with self.app.cores:
                 traced = await asyncio.to_thread(job.run_pass, size)
@@ -152,14 +247,30 @@ class _Page:
                              "rays_total": m["rays_total"], "method": m["method"]}).encode()
         await self.send_bytes(struct.pack("<I", len(header)) + header + rgb)
 
+    async def current_scene(self):
+        """The checked scene of the newest view shown (checked now if only its stage basis
+        frame was shown)."""
+        if self.view is None:
+            return None
+        if self.scene_view is not self.view:
+            v = self.view
+            self.scene = await asyncio.to_thread(self.app.viewer.scene, v.settings, v.size)
+            self.scene_view = v
+        return self.scene
+
     async def _save(self, msg_id: int) -> None:
         from thinsection import io as _io
         from thinsection.render import RenderJob, effective_scene
 
-        if self.scene is None:
+        try:
+            scene = await self.current_scene()
+        except ViewError as e:
+            await self.error(msg_id, f"save: {e}")
+            return
+        if scene is None:
             await self.error(msg_id, "save: no view yet")
             return
-        final_scene = effective_scene(self.scene)
+        final_scene = effective_scene(scene)
         toml = final_scene.to_toml()
         if self.final is not None and self.final[0] == toml:
             image = self.final[1]
@@ -203,12 +314,17 @@ class _Page:
             self.save_ids.append(msg_id or 0)
             self.wake.set()
         elif kind == "toml":
-            if self.scene is None:
+            try:
+                scene = await self.current_scene()
+            except ViewError as e:
+                await self.error(msg_id, f"toml: {e}")
+                return
+            if scene is None:
                 await self.error(msg_id, "toml: no view yet")
                 return
             from thinsection.render import effective_scene
 
-            await self.send_json({"type": "toml", "id": msg_id, "text": effective_scene(self.scene).to_toml()})
+            await self.send_json({"type": "toml", "id": msg_id, "text": effective_scene(scene).to_toml()})
         elif kind == "ping":
             await self.send_json({"type": "pong", "id": msg_id})
         else:

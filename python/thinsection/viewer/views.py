@@ -15,6 +15,7 @@ viewer enforces:
 from __future__ import annotations
 
 import copy
+import json
 import math
 import threading
 from collections.abc import Callable, Mapping
@@ -168,12 +169,9 @@ class Viewer:
         ``thinsection render`` re-renders)."""
         from thinsection.render import effective_scene
 
-        f, w = scene["film"], scene["wavelengths"]
-        quick: dict[str, Any] = {"method": "analytic", "supersample": 1, "pass_rays": 1}  # passes: the viewer's
-        samples = w["samples"]
-        if samples > COARSE_SAMPLES and "line_nm" not in scene["illuminant"]:
-            quick["wavelengths"] = (w["start_nm"], w["end_nm"], COARSE_SAMPLES)
-            samples = COARSE_SAMPLES
+        f = scene["film"]
+        quick = self._quick(scene)
+        samples = quick["wavelengths"][2] if "wavelengths" in quick else scene["wavelengths"]["samples"]
         side = max(32, f["width"] // COARSE_DIVISOR)
         out: list[Callable[[], Scene]] = [lambda: scene.replace(width=side, height=side, **quick)]
         full_work = scene.lit_pixels * samples * (1.0 + 0.7 * len(scene["plate"]))
@@ -181,6 +179,52 @@ class Viewer:
             out.append(lambda: scene.replace(**quick))
         out.append(lambda: effective_scene(scene))
         return out
+
+
+    # --- stage turns from a basis (thinsection.viewer.stage) ---
+
+    def stage_key(self, settings: Any, size: Any) -> str | None:
+        """What a view is apart from its stage angle (views with the same key differ only in
+        the stage), or None where a stage basis does not apply: a rock in conoscopy shows the
+        grain under the crosshair, which changes as the stage turns."""
+        if not isinstance(settings, Mapping):
+            return None
+        rest = {k: v for k, v in settings.items() if k != "microscope.stage_deg"}
+        try:
+            doc = apply_settings(self.document, rest)
+            key = json.dumps({"settings": rest, "size": size}, sort_keys=True, allow_nan=True)
+        except (SceneError, TypeError, ValueError):
+            return None
+        if "rock" in doc and _get(doc, "microscope", "mode") == "conoscopic":
+            return None
+        return key
+
+    @staticmethod
+    def check_stage(value: Any) -> float:
+        """``microscope.stage_deg`` checked by the scene schema alone (the rest of a view
+        whose key is known was checked with it)."""
+        try:
+            s = Scene.from_dict({"microscope": {"stage_deg": value}, "film": {"width": 1, "height": 1}})
+        except SceneError as e:
+            raise ViewError(str(e)) from None
+        return float(s["microscope"]["stage_deg"])
+
+    def basis_scenes(self, scene: Scene) -> tuple[list[float], list[Callable[[], Scene]]]:
+        """The stage angles of a view's stage basis and its renders (quick: analytic, one
+        point per pixel, :data:`COARSE_SAMPLES` wavelengths, the full film)."""
+        from thinsection.viewer.stage import basis_angles
+
+        quick = self._quick(scene)
+        angles = basis_angles(scene)
+        return angles, [lambda a=a: scene.replace(stage_deg=a, **quick) for a in angles]
+
+    @staticmethod
+    def _quick(scene: Scene) -> dict[str, Any]:
+        w = scene["wavelengths"]
+        quick: dict[str, Any] = {"method": "analytic", "supersample": 1, "pass_rays": 1}  # passes: the viewer's
+        if w["samples"] > COARSE_SAMPLES and "line_nm" not in scene["illuminant"]:
+            quick["wavelengths"] = (w["start_nm"], w["end_nm"], COARSE_SAMPLES)
+        return quick
 
 
 def work(scene: Scene) -> int:

@@ -4,13 +4,14 @@
 "use strict";
 
 const $ = (id) => document.getElementById(id);
-const viewer = { dirty: false, state: null, hello: null, frames: 0, last: null, sent: 0, errors: [], saved: null, toml: null };
+const viewer = { dirty: false, stageReady: false, state: null, hello: null, frames: 0, last: null, sent: 0, errors: [], saved: null, toml: null };
 window.viewer = viewer; // for the tests and the curious
 
 let ws = null;
 let nextId = 1;
 let drawn = { id: -1, level: -1 };
 let sendTimer = null;
+const offscreen = document.createElement("canvas");
 
 function connect() {
   ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
@@ -30,6 +31,10 @@ function onText(msg) {
   if (msg.type === "error") {
     viewer.errors.push(msg);
     return status(msg.message, true);
+  }
+  if (msg.type === "stage_ready") {
+    viewer.stageReady = true;
+    return;
   }
   if (msg.type === "saved") {
     viewer.saved = msg;
@@ -57,21 +62,34 @@ function onFrame(buf) {
   drawn = { id: head.id, level: head.level };
   const rgb = new Uint8Array(buf, 4 + n);
   const canvas = $("image");
-  canvas.width = head.width;
-  canvas.height = head.height;
-  const ctx = canvas.getContext("2d");
-  const img = ctx.createImageData(head.width, head.height);
+  const turned = head.turn_deg != null; // a stage-basis frame, in the specimen's frame
+  const target = turned ? offscreen : canvas;
+  canvas.width = target.width = head.width;
+  canvas.height = target.height = head.height;
+  const tctx = target.getContext("2d");
+  const img = tctx.createImageData(head.width, head.height);
   for (let i = 0, j = 0; i < rgb.length; i += 3, j += 4) {
     img.data[j] = rgb[i];
     img.data[j + 1] = rgb[i + 1];
     img.data[j + 2] = rgb[i + 2];
     img.data[j + 3] = 255;
   }
-  ctx.putImageData(img, 0, 0);
+  tctx.putImageData(img, 0, 0);
+  if (turned) {
+    // turn it as the stage is turned (anticlockwise on screen for a positive angle), on
+    // nearest pixels: the colours stay the renderer's
+    const ctx = canvas.getContext("2d");
+    ctx.imageSmoothingEnabled = false;
+    ctx.translate(head.width / 2, head.height / 2);
+    ctx.rotate((-head.turn_deg * Math.PI) / 180);
+    ctx.drawImage(offscreen, -head.width / 2, -head.height / 2);
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    if (viewer.keepTurned) viewer.turned = { id: head.id, data: ctx.getImageData(0, 0, head.width, head.height).data };
+  }
   viewer.frames += 1;
   viewer.last = head;
   document.body.dataset.frame = `${head.id}:${head.level}:${head.final}`;
-  const what = head.final ? "converged" : `level ${head.level + 1}/${head.levels}`;
+  const what = head.final ? "converged" : head.turn_deg != null ? "stage turn" : `level ${head.level + 1}/${head.levels}`;
   $("status").textContent = `${what} · ${head.width}×${head.height} · ${head.method} · ${head.ms.toFixed(0)} ms`;
   if (head.final && $("message").classList.contains("error")) status("");
 }
@@ -237,6 +255,7 @@ function request() {
     const msg = { type: "view", id: nextId++, settings: settings() };
     if (viewer.state.size != null) msg.size = viewer.state.size;
     viewer.sent = msg.id;
+    viewer.stageReady = false;
     ws.send(JSON.stringify(msg));
   });
 }
