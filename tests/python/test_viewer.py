@@ -213,3 +213,25 @@ def test_many_pages_and_pages_that_leave_mid_render(tmp_path: Path) -> None:
         h = health()
         assert h["clients"] == 0 and h["threads"] <= threads_before + 40  # asyncio's bounded thread pool
         assert proc.poll() is None
+
+
+def test_stage_turns_from_the_basis_are_checked_and_refined(tmp_path: Path) -> None:
+    with viewer_server(QUARTZ, tmp_path) as (url, proc):
+        with connect(url.replace("http", "ws") + "ws") as ws:
+            _recv(ws)
+            ws.send(json.dumps({"type": "view", "id": 1, "size": 128, "settings": {"microscope.stage_deg": 0}}))
+            _until(ws, lambda m: m.get("type") == "frame" and m["final"])
+            _until(ws, lambda m: m.get("type") == "stage_ready")
+            for i, bad in enumerate(("abc", 1e999, [1], None)):  # the schema checks the stage alone
+                ws.send(json.dumps({"type": "view", "id": 10 + i, "size": 128, "settings": {"microscope.stage_deg": bad}}))
+                m = _until(ws, lambda m: m.get("type") in ("error", "frame"))
+                if bad is None:  # absent: the scene's own stage angle
+                    assert m["type"] == "frame" and m["turn_deg"] == 0.0
+                else:
+                    assert m["type"] == "error" and "stage_deg" in m["message"]
+            ws.send(json.dumps({"type": "view", "id": 20, "size": 128, "settings": {"microscope.stage_deg": 30}}))
+            m = _until(ws, lambda m: m.get("type") == "frame" and m["id"] == 20)
+            assert m["method"] == "stage basis" and m["turn_deg"] == 30.0 and m["width"] == 128
+            m = _until(ws, lambda m: m.get("type") == "frame" and m["id"] == 20 and m["final"])
+            assert m["method"] == "analytic"
+        assert proc.poll() is None

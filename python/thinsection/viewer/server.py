@@ -75,6 +75,7 @@ class _Page:
         self.final: tuple[str, Any] | None = None  # (scene TOML, converged Image)
         self.basis: tuple[str, Any] | None = None  # (stage key, StageBasis)
         self.building: dict[str, Any] | None = None  # the stage basis being rendered
+        self.refining: asyncio.Task | None = None  # the render after a stage-basis frame
         self.send_lock = asyncio.Lock()
 
     async def send_json(self, data: dict) -> None:
@@ -119,7 +120,9 @@ class _Page:
     async def _show(self, view: _View) -> None:
         viewer = self.app.viewer
         key = await asyncio.to_thread(viewer.stage_key, view.settings, view.size)
-        first = 0
+        if self.refining is not None:  # a newer view: the refinement of the last turn is moot
+            self.refining.cancel()
+            self.refining = None
         if key is not None and self.basis is not None and self.basis[0] == key:
             # only the stage differs from the view the basis is of: a frame at once
             try:
@@ -130,21 +133,36 @@ class _Page:
                 return
             self.view = view
             await self._stage_frame(view, stage)
-            self.wake.clear()
-            if self._busy():
-                return
-            try:  # refine once the stage rests
-                await asyncio.wait_for(self.wake.wait(), SETTLE_S)
-                return
-            except asyncio.TimeoutError:
-                first = 1  # the basis frame stands for the coarse level
+            # the real render once the stage rests, beside this loop (a rock's scene takes a
+            # while to build; the next turn must not wait for it)
+            if self.refining is not None:
+                self.refining.cancel()
+            self.refining = asyncio.create_task(self._refine(view, key))
+            return
+        await self._view(view, key, 0, self._busy)
+
+    async def _refine(self, view: _View, key: str) -> None:
+        await asyncio.sleep(SETTLE_S)
+        if self.view is view and not self._busy():
+            try:
+                await self._view(view, key, 1, lambda: self.view is not view or self._busy())  # basis frame: level 0
+            except (asyncio.CancelledError, WebSocketDisconnect):
+                raise
+            except Exception as e:
+                await self.error(view.id, f"internal error: {type(e).__name__}: {e}")
+
+    async def _view(self, view: _View, key: str | None, first: int, stop) -> None:
+        """Checks and renders a view from level ``first``; then its stage basis is due."""
+        viewer = self.app.viewer
         try:
             scene = await asyncio.to_thread(viewer.scene, view.settings, view.size)
         except ViewError as e:
             await self.error(view.id, e)
             return
+        if stop():
+            return
         self.view, self.scene, self.scene_view = view, scene, view
-        if await self._render(view, scene, first) and key is not None and \
+        if await self._render(view, scene, first, stop) and key is not None and \
                 (self.basis is None or self.basis[0] != key) and \
                 (self.building is None or self.building["key"] != key):
             angles, makers = viewer.basis_scenes(scene)
@@ -188,8 +206,9 @@ class _Page:
         await self.send_json({"type": "stage_ready", "renders": len(b["angles"])})
         return True
 
-    async def _render(self, view: _View, scene: Any, first: int = 0) -> bool:
-        """The levels of a view from ``first``; True if it converged."""
+    async def _render(self, view: _View, scene: Any, first: int, stop) -> bool:
+        """The levels of a view from ``first`` (``stop()``: a newer view came); True if it
+        converged."""
         from thinsection.render import RenderJob
 
         t0 = time.perf_counter()
@@ -202,12 +221,12 @@ class _Page:
             if i < first:
                 continue
             final = i == len(levels) - 1
-            if self._busy():
+            if stop():
                 return False
             try:
                 lv = await asyncio.to_thread(make)
                 job = await asyncio.to_thread(RenderJob, lv)
-                image = await self._passes(job, view, i, len(levels), final, t0)
+                image = await self._passes(job, view, i, len(levels), final, t0, stop)
             except (ValueError, RuntimeError) as e:
                 await self.error(view.id, e)
                 return False
@@ -218,15 +237,17 @@ class _Page:
             await self._frame(view, i, len(levels), final, image, t0)
         return True
 
-    async def _passes(self, job: Any, view: _View | None, level: int, levels: int, final: bool, t0: float):
-        """Runs ``job`` to the end (None if a newer message came first); partial Monte Carlo
-        estimates of a view's last level go to the page as they improve. ``view`` None: a
-        save or a basis render."""
+    async def _passes(self, job: Any, view: _View | None, level: int, levels: int, final: bool, t0: float,
+                      stop=None):
+        """Runs ``job`` to the end (None once ``stop()``, default: a newer message came);
+        partial Monte Carlo estimates of a view's last level go to the page as they improve.
+        ``view`` None: a save (runs to its end) or a basis render."""
+        stop = stop or (lambda: self._busy() and not (view is None and final))
         method = job.scene["render"]["method"]
         size = max(1, -(-job.rays_total // 8)) if method == "analytic" else int(job.scene["render"]["pass_rays"])
         last = time.perf_counter()
         while not job.done:
-            if self._busy() and not (view is None and final):  # a save runs to its end
+            if stop():
                 return None
             async with self.app.cores:
                 traced = await asyncio.to_thread(job.run_pass, size)
@@ -414,6 +435,8 @@ class ViewerApp:
         finally:
             self.clients -= 1
             task.cancel()
+            if page.refining is not None:
+                page.refining.cancel()
 
 
 def make_app(scene_path: str | Path | None = None, save_dir: str | Path = ".") -> ViewerApp:
