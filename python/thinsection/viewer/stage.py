@@ -64,6 +64,9 @@ def _turn(img: np.ndarray, deg: float) -> np.ndarray:
     return affine_transform(img, m, offset=centre - m @ centre, order=1, mode="nearest", prefilter=False)
 
 
+_BINS = 1 << 16
+
+
 class _Encoder:
     """The renderer's XYZ → uint8 sRGB of an image, fast for frames: the pipeline is linear
     up to its clipping (exposure, adaptation, the IEC matrix), so its matrix is read off the
@@ -84,6 +87,14 @@ class _Encoder:
                                     wavelengths_nm=image.wavelengths_nm, adaptation=c["adaptation"])
         self.matrix = np.asarray(cs.models.eotf_sRGB(probe), dtype=np.float64)  # rows: linear RGB of X, Y, Z
         self.thresholds = np.asarray(cs.models.eotf_sRGB((np.arange(255) + 0.5) / 255.0), dtype=np.float32)
+        # the levels on 2^16 bins of [0, 1] (a power of 2: v·BINS is exact): the count of
+        # thresholds at or below each bin's start, and the one threshold inside it (their
+        # spacing, ≥ 1/(255·12.92), exceeds a bin), so that levels = lo + (v ≥ inside)
+        edges = np.arange(_BINS + 1, dtype=np.float64) / _BINS
+        t = self.thresholds.astype(np.float64)
+        self._lo = np.searchsorted(t, edges, side="right").astype(np.uint8)
+        hi = np.searchsorted(t, edges + 1.0 / _BINS, side="left")  # thresholds below the bin's end
+        self._inside = np.where(hi > self._lo, t[np.minimum(self._lo, 254)], np.inf).astype(np.float32)
         xyz = image.xyz
         self.fast = bool(np.array_equal(self.levels(self.linear(xyz)), image.srgb))
 
@@ -95,7 +106,8 @@ class _Encoder:
         if not self.fast:
             return self.image.encode(linear.astype(np.float64))
         v = np.clip(linear, 0.0, 1.0)
-        return np.searchsorted(self.thresholds, v, side="right").astype(np.uint8)
+        i = (v * _BINS).astype(np.int32)
+        return self._lo[i] + (v >= self._inside[i])
 
 
 class StageBasis:
