@@ -235,3 +235,37 @@ def test_stage_turns_from_the_basis_are_checked_and_refined(tmp_path: Path) -> N
             m = _until(ws, lambda m: m.get("type") == "frame" and m["id"] == 20 and m["final"])
             assert m["method"] == "analytic"
         assert proc.poll() is None
+
+
+def test_view_command_line(tmp_path: Path, capsys) -> None:
+    from thinsection import cli
+
+    assert cli.main(["view", "--no-browser", "--port", "70000"]) == 1
+    assert "--port 70000" in capsys.readouterr().err
+    assert cli.main(["view", "--no-browser", "--save-dir", str(tmp_path / "nope")]) == 1
+    assert "--save-dir" in capsys.readouterr().err
+    assert cli.main(["view", str(tmp_path / "missing.toml"), "--no-browser", "--port", "0"]) == 1
+    err = capsys.readouterr().err
+    assert "missing.toml" in err and err.count("\n") == 1
+    # another address than this machine's: served, with a warning
+    with viewer_server(QUARTZ, tmp_path, ["--host", "0.0.0.0"]) as (url, proc):
+        assert url.startswith("http://0.0.0.0:")
+        with urlopen(url.replace("0.0.0.0", "127.0.0.1") + "healthz", timeout=10) as r:
+            assert json.loads(r.read())["ok"]
+        proc.terminate()
+        assert "warning: --host 0.0.0.0" in proc.communicate(timeout=10)[1]
+
+
+def test_embedded_viewer_for_notebooks(tmp_path: Path) -> None:
+    from thinsection.viewer import embed
+
+    v = embed(QUARTZ, save_dir=tmp_path)
+    try:
+        assert f'src="{v.url}"' in v._repr_html_()
+        with urlopen(v.url + "healthz", timeout=10) as r:
+            assert json.loads(r.read())["ok"]
+        with connect(v.url.replace("http", "ws") + "ws") as ws:
+            assert _recv(ws)["type"] == "hello"
+            _ping(ws)
+    finally:
+        v.stop()

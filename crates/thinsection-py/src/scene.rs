@@ -9,6 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyMapping, PySequence, PyString, PyTuple};
 use std::cell::RefCell;
+use std::sync::Mutex;
 use std::path::PathBuf;
 use thinsection_core::camera::{ConoscopeModel, Optics};
 use thinsection_core::error::did_you_mean as core_did_you_mean;
@@ -19,7 +20,7 @@ use thinsection_core::scene::format::schema::{self, Kind, KEYS};
 use thinsection_core::scene::format::value::Value;
 use thinsection_core::scene::format::{read_illuminant, SceneFile};
 
-use crate::guard::guard;
+use crate::guard::{guard, guard_detached};
 
 /// Nesting deeper than this is not a scene (and would exhaust the stack).
 const MAX_DEPTH: usize = 32;
@@ -228,19 +229,31 @@ fn call_loader(py: Python<'_>, loader: &Bound<'_, PyAny>, request: &MapRequest, 
     })
 }
 
-/// Runs a reader with the Python map loader (or none); an exception the loader raised
-/// other than ValueError is raised as it was.
+/// Runs a reader with the Python map loader (or none), the interpreter released (a rock's
+/// grain map takes a while to generate; other Python threads go on meanwhile), taken
+/// again for the loader's calls. An exception the loader raised other than ValueError is
+/// raised as it was.
 fn with_loader(
     py: Python<'_>,
     loader: Option<&Bound<'_, PyAny>>,
-    read: impl FnOnce(&mut rock_import::MapLoader) -> thinsection_core::Result<SceneFile>,
+    read: impl Send + FnOnce(&mut rock_import::MapLoader) -> thinsection_core::Result<SceneFile>,
 ) -> PyResult<PySceneFile> {
-    let raised = RefCell::new(None);
-    let result = guard(|| match loader {
-        Some(l) => read(&mut |r: &MapRequest| call_loader(py, l, r, &raised)),
+    let raised: Mutex<Option<PyErr>> = Mutex::new(None);
+    let loader: Option<Py<PyAny>> = loader.map(|l| l.clone().unbind());
+    let result = guard_detached(py, || match &loader {
+        Some(l) => read(&mut |r: &MapRequest| {
+            Python::attach(|py| {
+                let cell = RefCell::new(None);
+                let out = call_loader(py, l.bind(py), r, &cell);
+                if let Some(e) = cell.into_inner() {
+                    *raised.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                }
+                out
+            })
+        }),
         None => read(&mut rock_import::no_loader),
     });
-    if let Some(e) = raised.take() {
+    if let Some(e) = raised.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(e);
     }
     result.map(|inner| PySceneFile { inner })

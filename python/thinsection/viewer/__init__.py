@@ -12,7 +12,7 @@ See docs/viewer.md.
 
 from thinsection.viewer.views import ViewError, Viewer
 
-__all__ = ["ViewError", "Viewer", "serve"]
+__all__ = ["ViewError", "Viewer", "embed", "serve"]
 
 
 def serve(*args, **kwargs):
@@ -20,3 +20,11 @@ def serve(*args, **kwargs):
     from thinsection.viewer.server import serve as _serve
 
     return _serve(*args, **kwargs)
+
+
+def embed(scene_path=None, **kwargs):
+    """The viewer in a Jupyter notebook: served from a background thread, shown as the
+    page in an iframe (see :class:`thinsection.viewer.server.Embedded`)."""
+    from thinsection.viewer.server import Embedded
+
+    return Embedded(scene_path, **kwargs)

@@ -492,3 +492,41 @@ def serve(scene_path: str | Path | None = None, host: str = "127.0.0.1", port: i
     finally:
         sock.close()
     print("thinsection viewer: stopped", file=sys.stderr)
+
+
+class Embedded:
+    """A viewer served from a background thread of this process (a Jupyter notebook):
+    displays itself as the page in an iframe. ``.url``; ``.stop()`` ends the server."""
+
+    def __init__(self, scene_path: str | Path | None = None, host: str = "127.0.0.1", port: int = 0,
+                 save_dir: str | Path = ".", width: int = 1100, height: int = 720) -> None:
+        import uvicorn
+
+        app = make_app(scene_path, save_dir)
+        warm_up()
+        self._sock = bind(host, port)
+        self.url = f"http://{host}:{self._sock.getsockname()[1]}/"
+        self.width, self.height = width, height
+        config = uvicorn.Config(app.app, log_level="warning", ws="auto", ws_max_size=MAX_MESSAGE_BYTES,
+                                lifespan="off")
+        self._server = uvicorn.Server(config)
+        self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [self._sock]}, daemon=True,
+                                        name="thinsection-viewer")
+        self._thread.start()
+        deadline = time.monotonic() + 30
+        while not self._server.started and self._thread.is_alive() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if not self._server.started:
+            raise RuntimeError("the viewer did not start")
+
+    def stop(self) -> None:
+        self._server.should_exit = True
+        self._thread.join(timeout=10)
+        self._sock.close()
+
+    def __repr__(self) -> str:
+        return f"<thinsection viewer at {self.url}>"
+
+    def _repr_html_(self) -> str:
+        return (f'<iframe src="{self.url}" width="{self.width}" height="{self.height}" '
+                f'style="border:0" title="thinsection viewer"></iframe>')
