@@ -219,7 +219,7 @@ def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
         L += [f"> **Warning:** {rep['load']['warning']}.", ""]
 
     # Targets ---------------------------------------------------------------------
-    L += ["## Targets (issues 6, 9 and 12)", ""]
+    L += ["## Targets (issues 6, 9, 12 and 15)", ""]
     rows = []
     for t in rep["targets"]:
         note = _why_missed(t, rep) if t["met"] is False else ""

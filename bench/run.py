@@ -762,6 +762,32 @@ def evaluate_targets(rep: dict) -> list[dict]:
         t.update(met=None, measured="; ".join(f"{p['scene']}/{p['integrator']}: {p['error']}" for p in rows
                                                if p.get("error")) or "not measured")
     out.append(t)
+
+    # 9. The interactive viewer (issue 15).
+    from . import viewer as vw
+
+    v = rep.get("viewer") or {}
+    t = {"id": "viewer_drag", "target": f"viewer: 512² stage drag ≥ {vw.TARGET_FPS:g} frames/s (single crystal and"
+         " rock)", "required": vw.TARGET_FPS}
+    if v.get("quartz") and v.get("rock"):
+        worst = min(v["quartz"]["fps"], v["rock"]["fps"])
+        t.update(value=worst, met=worst >= vw.TARGET_FPS,
+                 measured=f"quartz {v['quartz']['fps']:.1f}, rock ({v['rock']['grains']} grains) {v['rock']['fps']:.1f}"
+                          " frames/s")
+    else:
+        t.update(met=None, measured="not measured")
+    out.append(t)
+    t = {"id": "viewer_conoscopic", "target": f"viewer: 256² conoscopic first frame ≤ {1000 * vw.TARGET_CONO_FIRST_S:.0f}"
+         f" ms, converged ≤ {vw.TARGET_CONO_CONVERGED_S:g} s", "required": vw.TARGET_CONO_CONVERGED_S}
+    c = v.get("conoscopic")
+    if c:
+        t.update(value=c["converged_s"],
+                 met=c["first_frame_s"] <= vw.TARGET_CONO_FIRST_S and c["converged_s"] <= vw.TARGET_CONO_CONVERGED_S,
+                 measured=f"first frame {1000 * c['first_frame_s']:.0f} ms, converged {c['converged_s']:.2f} s"
+                          f" ({c['method']})")
+    else:
+        t.update(met=None, measured="not measured")
+    out.append(t)
     return out
 
 

@@ -122,9 +122,10 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     assert rep["mitsuba"] == {"available": False, "reason": "skipped (--no-mitsuba)"}
     ids = [t["id"] for t in rep["targets"]]
     assert ids == ["throughput", "strip_time_to_quality", "fig5_convergence", "coherent_memory", "map_memory",
-                   "scaling", "startup", "biaxial_cost"]
+                   "scaling", "startup", "biaxial_cost", "viewer_drag", "viewer_conoscopic"]
     assert rep["targets"][0]["met"] is None  # no Mitsuba, no ratio
-    assert rep["targets"][-2]["met"] is None and "startup" not in rep
+    assert rep["targets"][6]["met"] is None and "startup" not in rep
+    assert all(t["met"] is None for t in rep["targets"][-2:]) and "viewer" not in rep  # --only viewer
     # Biaxial against uniaxial: every scene of a pair on the same film, every ratio
     # positive and finite (the values are the benchmark's business, not the test's).
     bx = rep["biaxial"]
@@ -143,7 +144,7 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
         assert all(np.isfinite(p[k]) and p[k] > 0 for k in ("ratio", "ratio_cpu", "ratio_per_round_median"))
         assert p["targeted"] == (p["scene"] == "muscovite_bxa")
         assert (p["met"] is None) != p["targeted"]
-    t = rep["targets"][-1]
+    t = next(t for t in rep["targets"] if t["id"] == "biaxial_cost")
     assert t["met"] in (True, False) and np.isfinite(t["value"]) and t["value"] > 0
     assert "biaxial" in rep["definitions"]
     for name in cfg.scenes:
@@ -162,7 +163,7 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     text = json.dumps(rep, default=run._json_default)  # serialisable
     assert "NaN" not in text
     md = report.markdown(rep)
-    assert "## Targets (issues 6, 9 and 12)" in md and "Mitsuba 3 was not measured" in md
+    assert "## Targets (issues 6, 9, 12 and 15)" in md and "Mitsuba 3 was not measured" in md
     assert "## Biaxial against uniaxial figures (issue 12)" in md and "`muscovite_bxa`" in md
     assert rep["machine"]["cpu_model"] in md
 
