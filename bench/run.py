@@ -1,6 +1,6 @@
 """The benchmark: thinsection's estimators against the paper's budget and Mitsuba 3.
 
-``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|rocks|slide]``
+``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|rocks|slide|viewer]``
 (from the repository root; bench/README.md) measures, in one run on one machine:
 
 - per scene (the paper's Fig. 6 wedge and Fig. 5 conoscopic figures, and a
@@ -786,6 +786,32 @@ def evaluate_targets(rep: dict) -> list[dict]:
     else:
         t.update(met=None, measured="not measured (python -m bench --only slide)")
     out.append(t)
+
+    # 9. The interactive viewer (issue 15).
+    from . import viewer as vw
+
+    v = rep.get("viewer") or {}
+    t = {"id": "viewer_drag", "target": f"viewer: 512² stage drag ≥ {vw.TARGET_FPS:g} frames/s (single crystal and"
+         " rock)", "required": vw.TARGET_FPS}
+    if v.get("quartz") and v.get("rock"):
+        worst = min(v["quartz"]["fps"], v["rock"]["fps"])
+        t.update(value=worst, met=worst >= vw.TARGET_FPS,
+                 measured=f"quartz {v['quartz']['fps']:.1f}, rock ({v['rock']['grains']} grains) {v['rock']['fps']:.1f}"
+                          " frames/s")
+    else:
+        t.update(met=None, measured="not measured")
+    out.append(t)
+    t = {"id": "viewer_conoscopic", "target": f"viewer: 256² conoscopic first frame ≤ {1000 * vw.TARGET_CONO_FIRST_S:.0f}"
+         f" ms, converged ≤ {vw.TARGET_CONO_CONVERGED_S:g} s", "required": vw.TARGET_CONO_CONVERGED_S}
+    c = v.get("conoscopic")
+    if c:
+        t.update(value=c["converged_s"],
+                 met=c["first_frame_s"] <= vw.TARGET_CONO_FIRST_S and c["converged_s"] <= vw.TARGET_CONO_CONVERGED_S,
+                 measured=f"first frame {1000 * c['first_frame_s']:.0f} ms, converged {c['converged_s']:.2f} s"
+                          f" ({c['method']})")
+    else:
+        t.update(met=None, measured="not measured")
+    out.append(t)
     return out
 
 
@@ -879,7 +905,14 @@ def _only(part: str, cfg: Config, out: Path) -> dict:
         rep["slide"]["started"] = started
         rep["slide"]["git_commit"] = _git("rev-parse", "--short", "HEAD")
         rep.setdefault("definitions", {})["slide"] = sl.DEFINITION
-    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part in ("biaxial", "slide") else "")
+    elif part == "viewer":
+        from . import viewer as vw
+
+        log("the viewer's latency (a server in a fresh process, over its WebSocket)")
+        rep["viewer"] = vw.measure(steps=10 if cfg.quick else 30, rounds=2 if cfg.quick else 3, log=log)
+        rep["viewer"]["git_commit"] = _git("rev-parse", "--short", "HEAD")
+        rep.setdefault("definitions", {})["viewer"] = vw.DEFINITION
+    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part in ("biaxial", "slide", "viewer") else "")
     rep[part]["machine"] = machine_info()
     rep["targets"] = evaluate_targets(rep)
     return rep
@@ -899,9 +932,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="regenerate this Markdown file (default: BENCHMARKS.md for a full run, none for --quick)")
     p.add_argument("--from-json", default=None, help="only regenerate the Markdown from an existing bench.json")
     p.add_argument("--mitsuba-variant", default=None, help="Mitsuba variant (default: best working)")
-    p.add_argument("--only", choices=["startup", "biaxial", "rocks", "slide"], default=None,
+    p.add_argument("--only", choices=["startup", "biaxial", "rocks", "slide", "viewer"], default=None,
                    help="measure only this part (startup: under a minute; biaxial: about two; rocks: about"
-                        " three; slide: about ten), replace it in"
+                        " three; slide: about ten; viewer: the"
+                        " interactive viewer's latency, about two), replace it in"
                         " DIR/bench.json and regenerate the Markdown from that")
     p.add_argument("--startup-runs", type=int, default=7, help="fresh processes per start-up command (default 7)")
     args = p.parse_args(argv)

@@ -330,6 +330,7 @@ def add_render(subparsers: argparse._SubParsersAction) -> None:
                    help="coherent: one random wavelength per ray (the paper's way) instead of all")
     p.add_argument("--exposure", type=_positive_float, metavar="X",
                    help="display exposure (default: the scene's, 'auto' = 2 with a polarizer in)")
+    _add_set(p)
     p.add_argument("--spectral", metavar="OUT.npy|OUT.exr", help="also write the spectral image")
     p.add_argument("--json", metavar="OUT.json", help="also write the metadata as JSON")
     p.add_argument("--stage", metavar="DEG|START:STOP:STEP|A,B,...",
@@ -369,10 +370,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise CliError("the output files must be different files")
     assert set(IMAGE_EXTENSIONS) >= {".png", ".json", *SPECTRAL_EXTENSIONS}
 
-    if args.from_image is not None:
-        scene = Scene.from_image(args.from_image)
-    else:
-        scene = Scene.load(args.scene)
+    scene = _load_scene(args)
     if args.exposure is not None:
         scene = scene.replace(exposure=args.exposure)
     progress = "none" if args.no_progress else args.progress
@@ -397,6 +395,29 @@ def cmd_render(args: argparse.Namespace) -> int:
     print(f"wrote {written} ({image.width}×{image.height} px, {m['method']}, {m['rays_done']} rays, "
           f"{m['wall_time_s']:.2f} s)")
     return EXIT_OK
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE",
+                   help="set any key of the scene, checked as in the file (repeatable): "
+                   "microscope.stage_deg=30, specimen.mineral=calcite, microscope.analyzer_deg=false, "
+                   "plate.0.accessory=first_order_red; the value is a TOML literal or else a string")
+
+
+def _load_scene(args: argparse.Namespace):
+    """The scene of ``SCENE.toml`` (or ``--from IMAGE``) with the ``--set`` overrides."""
+    import tomllib
+
+    from thinsection.scene import Scene, parse_setting
+
+    settings = [parse_setting(t) for t in getattr(args, "settings", [])]
+    if getattr(args, "from_image", None) is not None:
+        scene = Scene.from_image(args.from_image)
+        if settings:
+            origin = f"{args.from_image} (scene metadata)"
+            scene = Scene.from_document(tomllib.loads(scene.to_toml()), settings, origin=origin)
+        return scene
+    return Scene.load(args.scene, settings)
 
 
 def _extra_outputs(args: argparse.Namespace) -> dict[str, Path]:
@@ -735,6 +756,46 @@ def _did_you_mean(word: str, choices: Sequence[str]) -> str:
     return _core.did_you_mean(word, list(choices))
 
 
+# --- view ----------------------------------------------------------------------------
+
+
+def add_view(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "view",
+        help="the interactive microscope in the browser (stage, polars, plates, Bertrand lens)",
+        description="Serve the interactive microscope for a scene (default: a 30 µm quartz section) on "
+        "http://127.0.0.1:PORT/ and open it in the browser. The page turns the stage, swings the polarizer, "
+        "analyzer, accessory plates and Bertrand lens in and out, and changes the mineral, section, thickness, "
+        "rock and lamp; every change is checked like the scene file. See docs/viewer.md.",
+    )
+    p.add_argument("scene", nargs="?", metavar="SCENE.toml", help="the scene (its files are the only ones "
+                   "the page can use)")
+    p.add_argument("--port", type=_count, default=8765, metavar="P", help="TCP port (default 8765; 0: any free)")
+    p.add_argument("--host", default=None, metavar="H",
+                   help="address to listen on (default 127.0.0.1, this machine only; another address makes "
+                   "the viewer reachable from the network, with a warning)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument("--save-dir", default=".", metavar="DIR", help="where Save writes its PNGs (default: .)")
+    p.set_defaults(func=cmd_view)
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from thinsection.viewer.server import serve
+
+    if not 0 <= args.port <= 65535:
+        raise CliError(f"--port {args.port}: must be 0-65535")
+    host = args.host or "127.0.0.1"
+    if args.host is not None and args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(f"{PROG}: warning: --host {args.host}: the viewer is reachable from other machines and has no "
+              "authentication; anyone who reaches it can render (but read no files)", file=sys.stderr)
+    save_dir = Path(args.save_dir)
+    if not save_dir.is_dir():
+        raise CliError(f"--save-dir '{save_dir}': not a directory")
+    _probe_writable("--save-dir", args.save_dir, save_dir)
+    serve(args.scene, host=host, port=args.port, open_browser=not args.no_browser, save_dir=save_dir)
+    return EXIT_OK
+
+
 # --- slide and dataset (on Dask) -------------------------------------------------------
 
 
@@ -820,7 +881,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 # --- the program ---------------------------------------------------------------------
 
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    add_minerals, add_render, add_check, add_compensate, add_chart, add_paper, add_slide, add_dataset]
+    add_minerals, add_render, add_check, add_compensate, add_chart, add_paper, add_view, add_slide, add_dataset]
 """Functions that add one sub-command each (see the module docstring)."""
 
 
