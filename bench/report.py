@@ -79,7 +79,9 @@ def _why_missed(t: dict, rep: dict) -> str:
                if len(controls) == 2 and max(controls) < 1.5 else "")
         return f"{t.get('value', 0):.1f}× at worst, ≤ {t['required']:g}× asked" + ("; " + ", ".join(notes) if notes else "") + why
     if i == "slide_scaling":
-        return "2 cores shared with other processes (the section's load averages)"
+        ctl = ((rep.get("slide") or {}).get("scaling") or {}).get("control") or {}
+        return ("2 cores shared with other processes (load average see the section): two plain processes without Dask"
+                f" reached {ctl['speedup']:.2f}× in the same run" if ctl else "2 cores shared with other processes")
     if i == "strip_time_to_quality":
         return f"{t.get('value', 0):.1f}× of the 10× asked"
     if i == "scaling":
@@ -410,10 +412,11 @@ def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
         ".venv/bin/python -m bench --quick               # < 1 min smoke run (writes no BENCHMARKS.md unless --markdown)",
         ".venv/bin/python -m bench --only startup        # the start-up table alone, under a minute",
         ".venv/bin/python -m bench --only biaxial        # biaxial against uniaxial figures alone, about two minutes",
+        ".venv/bin/python -m bench --only slide          # whole slides on Dask alone, about six minutes",
         "```", "",
         "From the repository root (`bench/` is a folder of the repository, not part of the installed package)."
         " Options: `--out DIR` (default docs/bench), `--no-mitsuba`, `--markdown FILE`, `--from-json FILE` (only"
-        " regenerate the Markdown), `--only startup` or `--only biaxial` (measure that part again, keep the rest of"
+        " regenerate the Markdown), `--only startup`, `--only biaxial` or `--only slide` (measure that part again, keep the rest of"
         " DIR/bench.json),"
         " `--startup-runs N` (default 7). Run it on an idle machine: the JSON records the load and the CPU time other"
         " processes took during every measurement. bench/README.md says what each part measures.",

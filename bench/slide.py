@@ -292,7 +292,7 @@ def section(s: dict) -> list[str]:
     L += ["| slide px | tile | tiles | worker peak MB | rock map MB | tile spectral image MB |", "|---|---|---|---|---|---|"]
     for r in s["memory"]:
         L.append(f"| {r['width']} × {r['height']} | {r['tile']} | {r['tiles']} |"
-                 f" {', '.join(_mb(p) for p in r['worker_peak_bytes'])} | {_mb(r['map_bytes'])} |"
+                 f" {', '.join(_mb(p) for p in r['worker_peak_bytes'])} | {r['map_bytes'] / 1e6:.1f} |"
                  f" {r['tile_spectral_bytes'] / 1e6:.1f} |")
     L += [""]
     L += [f"**20 000 × 10 000 at one angle** (tile {big['tile']}, 2 workers): **extrapolated**, not rendered whole:"

@@ -56,10 +56,10 @@ def connect(scheduler: str | None = None, workers: int | None = None, processes:
 
     from distributed import Client, LocalCluster
 
-    # The cluster's own logs (worker restarts, lost connections) are not the user's
-    # errors: keep them to warnings.
+    # The cluster's own logs (worker restarts, lost heartbeats while it shuts down) are not
+    # the user's errors; a failed task still raises in the client.
     for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker"):
-        logging.getLogger(name).setLevel(logging.ERROR)
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     if scheduler is not None:
         address = check_address(scheduler)
         try:
@@ -76,7 +76,7 @@ def connect(scheduler: str | None = None, workers: int | None = None, processes:
     if n < 1:
         raise ClusterError(f"--workers {n}: give at least 1")
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=":0",
-                           silence_logs=logging.ERROR)
+                           silence_logs=logging.CRITICAL)
     client = Client(cluster, set_as_default=False)
     try:
         yield client

@@ -122,9 +122,10 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     assert rep["mitsuba"] == {"available": False, "reason": "skipped (--no-mitsuba)"}
     ids = [t["id"] for t in rep["targets"]]
     assert ids == ["throughput", "strip_time_to_quality", "fig5_convergence", "coherent_memory", "map_memory",
-                   "scaling", "startup", "biaxial_cost"]
+                   "scaling", "startup", "biaxial_cost", "slide_scaling"]
     assert rep["targets"][0]["met"] is None  # no Mitsuba, no ratio
-    assert rep["targets"][-2]["met"] is None and "startup" not in rep
+    assert rep["targets"][-3]["met"] is None and "startup" not in rep
+    assert rep["targets"][-1]["met"] is None and "slide" not in rep  # only with --only slide
     # Biaxial against uniaxial: every scene of a pair on the same film, every ratio
     # positive and finite (the values are the benchmark's business, not the test's).
     bx = rep["biaxial"]
@@ -143,8 +144,8 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
         assert all(np.isfinite(p[k]) and p[k] > 0 for k in ("ratio", "ratio_cpu", "ratio_per_round_median"))
         assert p["targeted"] == (p["scene"] == "muscovite_bxa")
         assert (p["met"] is None) != p["targeted"]
-    t = rep["targets"][-1]
-    assert t["met"] in (True, False) and np.isfinite(t["value"]) and t["value"] > 0
+    t = rep["targets"][-2]
+    assert t["id"] == "biaxial_cost" and t["met"] in (True, False) and np.isfinite(t["value"]) and t["value"] > 0
     assert "biaxial" in rep["definitions"]
     for name in cfg.scenes:
         s = rep["scenes"][name]
@@ -234,3 +235,20 @@ def test_python_m_bench_runs_from_the_repository_root():
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "--only" in proc.stdout and "--quick" in proc.stdout
+
+
+def test_slide_model_scales_with_workers():
+    """docs/scale.md's model: the work (worker-hours) is the same on any number of
+    workers, the time falls as 1/workers (plus one map generation), and the scheduler's
+    share is its overhead over a tile's work."""
+    from bench import slide
+
+    cost_px, overhead, map_s = 2e-6, 5e-3, 30.0
+    m100, m1000 = slide.model(cost_px, overhead, map_s, tile=1024)
+    f = slide.FULL_SLIDE
+    px = f["width"] * f["height"] * f["angles"]
+    assert m100["tiles"] == 44 * 25 * 8
+    work = px * cost_px + m100["tiles"] * overhead
+    assert abs(m100["wall_s"] - (work / 100 + map_s)) < 1e-6 and abs(m1000["wall_s"] - (work / 1000 + map_s)) < 1e-6
+    assert abs(m100["overhead_fraction"] - overhead / (cost_px * 1024 ** 2)) < 1e-15
+    assert m100["cost_usd"] == m100["core_hours"] * slide.PRICE_PER_CORE_HOUR
