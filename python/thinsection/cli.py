@@ -437,7 +437,9 @@ def _at_stage(scene, deg: float):
 
 
 def _fov(scene) -> float:
-    return float(scene["film"]["field_of_view_um"])
+    """The width of the rendered field, µm (a film window's share of the whole field)."""
+    f = scene["film"]
+    return float(f["field_of_view_um"]) * int(f.get("window_width", f["width"])) / int(f["width"])
 
 
 def _check_scale_bar(scene, length_um: float) -> None:
@@ -445,7 +447,8 @@ def _check_scale_bar(scene, length_um: float) -> None:
 
     if scene.conoscopic:
         raise CliError("--scale-bar: a conoscopic image shows directions, not lengths")
-    check_scale_bar(length_um, _fov(scene), int(scene["film"]["width"]))
+    f = scene["film"]
+    check_scale_bar(length_um, _fov(scene), int(f.get("window_width", f["width"])))
 
 
 def _grains(scene):

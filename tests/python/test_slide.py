@@ -251,8 +251,11 @@ def test_a_slide_scene_may_exceed_the_whole_render_limits(tmp_path):
     """A slide's film may be larger than a whole render allows (8192 a side): its scene
     file is read through the first tile's window, and each tile is a valid window."""
     big = tmp_path / "big.toml"
-    big.write_text(SCENE.replace("width = 96\nheight = 72\nfield_of_view_um = 1200",
-                                 "width = 20000\nheight = 10000\nfield_of_view_um = 20000"), encoding="utf-8")
+    text = SCENE.replace("width = 96\nheight = 72\nfield_of_view_um = 1200",
+                         "width = 20000\nheight = 10000\nfield_of_view_um = 20000")
+    # Few coarse grains on a coarse map (40 µm), so that the test generates it in a moment.
+    text = text.replace("pixel_um = 4", "pixel_um = 40").replace("twin_spacing_um = 25", "twin_spacing_um = 100")
+    big.write_text(text.replace("grain_size_um = 150", "grain_size_um = 1500"), encoding="utf-8")
     with pytest.raises(Exception, match="needs a window"):
         Scene.load(big)
     plan = plan_slide(load_scene(big, 1024), 1024)
