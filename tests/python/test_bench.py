@@ -122,10 +122,12 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     assert rep["mitsuba"] == {"available": False, "reason": "skipped (--no-mitsuba)"}
     ids = [t["id"] for t in rep["targets"]]
     assert ids == ["throughput", "strip_time_to_quality", "fig5_convergence", "coherent_memory", "map_memory",
-                   "scaling", "startup", "biaxial_cost", "viewer_drag", "viewer_conoscopic"]
-    assert rep["targets"][0]["met"] is None  # no Mitsuba, no ratio
-    assert rep["targets"][6]["met"] is None and "startup" not in rep
-    assert all(t["met"] is None for t in rep["targets"][-2:]) and "viewer" not in rep  # --only viewer
+                   "scaling", "startup", "biaxial_cost", "slide_scaling", "viewer_drag", "viewer_conoscopic"]
+    by_id = {t["id"]: t for t in rep["targets"]}
+    assert by_id["throughput"]["met"] is None  # no Mitsuba, no ratio
+    assert by_id["startup"]["met"] is None and "startup" not in rep
+    assert by_id["slide_scaling"]["met"] is None and "slide" not in rep  # only with --only slide
+    assert by_id["viewer_drag"]["met"] is None and by_id["viewer_conoscopic"]["met"] is None and "viewer" not in rep
     # Biaxial against uniaxial: every scene of a pair on the same film, every ratio
     # positive and finite (the values are the benchmark's business, not the test's).
     bx = rep["biaxial"]
@@ -249,3 +251,18 @@ def test_rocks_measures_a_small_granite_and_reports_it():
     assert set(films) == {"32", "64"} and films["64"]["peak_rss_bytes"] > 0
     text = "\n".join(rocks.markdown(rk))
     assert text.startswith("## Rocks (issue 13)") and "stage series" in text
+def test_slide_model_scales_with_workers():
+    """docs/scale.md's model: the work (worker-hours) is the same on any number of
+    workers, the time falls as 1/workers (plus one map generation), and the scheduler's
+    share is its overhead over a tile's work."""
+    from bench import slide
+
+    cost_px, overhead, map_s = 2e-6, 5e-3, 30.0
+    m100, m1000 = slide.model(cost_px, overhead, map_s, tile=1024)
+    f = slide.FULL_SLIDE
+    px = f["width"] * f["height"] * f["angles"]
+    assert m100["tiles"] == 44 * 25 * 8
+    work = px * cost_px + m100["tiles"] * overhead
+    assert abs(m100["wall_s"] - (work / 100 + map_s)) < 1e-6 and abs(m1000["wall_s"] - (work / 1000 + map_s)) < 1e-6
+    assert abs(m100["overhead_fraction"] - overhead / (cost_px * 1024 ** 2)) < 1e-15
+    assert m100["cost_usd"] == m100["core_hours"] * slide.PRICE_PER_CORE_HOUR
