@@ -95,12 +95,13 @@ class Config:
     biaxial_target_s: float = 1.0
     biaxial_threads: int = 1
     biaxial_film_scale: float = 1.0
-    # Rocks (bench/rocks.py, issue 13): interleaved rounds of fresh processes (0: skipped).
-    rocks_rounds: int = 3
+    # Rocks (bench/rocks.py, issue 13): interleaved rounds of fresh processes (0: skipped;
+    # the full run and `--only rocks` take 3).
+    rocks_rounds: int = 0
 
     @classmethod
     def full(cls, **kw) -> Config:
-        return cls(**kw)
+        return cls(**{"rocks_rounds": 3, **kw})
 
     @classmethod
     def quick_run(cls, **kw) -> Config:
@@ -123,7 +124,6 @@ class Config:
             "biaxial_scenes": ("muscovite_bxa", "olivine_optic_axis"),
             "biaxial_integrators": ("analytic",),
             "biaxial_rounds": 3,
-            "rocks_rounds": 0,
             "biaxial_target_s": 0.05,
             "biaxial_film_scale": 0.25,
         }
@@ -831,7 +831,7 @@ def run_biaxial(cfg: Config, log: Callable[[str], None] = print) -> dict:
 
 def run_rocks(cfg: Config, log: Callable[[str], None] = print) -> dict:
     """The rock measurement (:func:`bench.rocks.measure`), with the commit measured."""
-    out = rk.measure(rounds=cfg.rocks_rounds, log=log)
+    out = rk.measure(rounds=cfg.rocks_rounds or 3, log=log)
     out["git_commit"] = _git("rev-parse", "--short", "HEAD")
     out["git_core_dirty"] = _dirty("crates")
     return out

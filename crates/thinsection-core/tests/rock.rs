@@ -198,7 +198,7 @@ fn twin_members_are_related_by_their_law() {
 }
 
 fn rock_layer(labels: Labels, table: Vec<Grain>) -> LayerSpec {
-    LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Map { labels, table } }
+    LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Map { labels, table }, conoscopic_point_um: None }
 }
 
 /// The plate whose principal axes are those of Euler angles `e` (gᵀ, times the optic
@@ -245,7 +245,7 @@ fn a_single_grain_rock_is_the_plate_of_its_orientation() {
     let film = Film { width: 8, height: 8, field_of_view_um: 50.0 };
     let (_, grains) = generate(&p, &film, "rock").unwrap();
     assert_eq!(grains.len(), 1);
-    let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p) };
+    let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p), conoscopic_point_um: None };
     let spec = |layer| SceneSpec { stage_deg: -40.0, ..ortho(mount(Some(layer)), grid.clone(), 8, 8, 50.0) };
     let d = max_difference(&spec(rock), &spec(plate_of("diopside", grains[0].euler_deg)));
     assert!(d < 1e-6, "generated single grain differs by {d}");
@@ -300,6 +300,9 @@ fn bad_rocks_get_one_line_errors_that_name_the_key() {
         ("[rock]\nminerals = { quartz = 1 }\nsize_sigma = 2", "rock.size_sigma = 2", "≤ 1"),
         ("[rock]\nminerals = { rutile = 1 }", "rock.minerals.rutile", "valid only for"),
         ("[rock]\nminerals = { quartz = 1 }\ngrainsize_um = 3", "rock.grainsize_um: unknown key", "did you mean 'grain_size_um'"),
+        ("[rock]\nminerals = { quartz = 1 }\nconoscopic_point_um = [10, 0]", "rock.conoscopic_point_um = [10.0, 0.0]", "only in conoscopy"),
+        ("[microscope]\nmode = 'conoscopic'\n[rock]\nminerals = { quartz = 1 }\nconoscopic_point_um = [10, 1e6]", "rock.conoscopic_point_um", "in the field of view"),
+        ("[microscope]\nmode = 'conoscopic'\n[rock]\nminerals = { quartz = 1 }\nconoscopic_point_um = [10]", "rock.conoscopic_point_um", "two finite numbers"),
     ];
     for (text, start, words) in cases {
         let e = SceneFile::from_toml(text, None).unwrap_err().to_string();
@@ -428,7 +431,7 @@ fn rock_renders_equal_the_plates_of_their_grains_at_every_stage_angle() {
     let film = Film { width: 40, height: 32, field_of_view_um: 200.0 };
     let tube = LayerSpec::Crystal { name: String::new(), material: "quartz".into(), thickness_um: 20.0, axis: AxisOrientation { azimuth_deg: 30.0, plunge_deg: 0.0 }, on_stage: false };
     let (labels, table) = generate(&p, &film, "rock").unwrap();
-    let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p) };
+    let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p), conoscopic_point_um: None };
     let settings = Settings { method: Method::Analytic, rays: 0, seed: 0, all_wavelengths: true, supersample: 3, map_phase: Default::default(), map_memory_limit_bytes: None };
     let map = thinsection_core::rock::GrainMap::new(labels, table.clone(), 30.0, "rock", |_| Ok((0, Matrix3::identity()))).unwrap();
     let mut seen = std::collections::BTreeSet::new();
@@ -467,4 +470,33 @@ fn rock_renders_equal_the_plates_of_their_grains_at_every_stage_angle() {
     }
     let minerals: std::collections::BTreeSet<&str> = seen.iter().map(|&id| table[id].mineral.as_str()).collect();
     assert!(seen.len() >= 8 && minerals.len() == 4, "the film must show several grains of every mineral: {} of {} grains, {minerals:?}", seen.len(), table.len());
+}
+
+/// Conoscopy of one grain: the figure through `conoscopic_point_um` is the single-crystal
+/// figure of the grain under that point of the field (the centre by default), to 1e-6 in
+/// `analytic`'s intensities; the stage turns the rock beneath the point.
+#[test]
+fn the_conoscopic_point_picks_its_grain() {
+    let grid = WavelengthGrid { start_nm: 400.0, end_nm: 700.0, samples: 5 };
+    // Three columns of 40 µm: quartz | augite | quartz, the augite in the centre.
+    let table = vec![
+        Grain { mineral: "quartz".into(), euler_deg: [30.0, 50.0, 10.0], parent: 0, twin: None },
+        Grain { mineral: "augite".into(), euler_deg: [-20.0, 70.0, 135.0], parent: 1, twin: None },
+    ];
+    let labels = Labels { width: 3, height: 3, pixel_um: 40.0, ids: vec![0, 1, 0, 0, 1, 0, 0, 1, 0] };
+    let rock = |point: Option<[f64; 2]>| LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Map { labels: labels.clone(), table: table.clone() }, conoscopic_point_um: point };
+    let optics = Optics::Conoscopic { model: ConoscopeModel::Microscope, na: 0.6, condenser_na: 0.9 };
+    for (point, stage_deg, grain) in [(None, 0.0, 1), (Some([-45.0, 0.0]), 0.0, 0), (Some([45.0, 10.0]), 0.0, 0), (Some([0.0, 45.0]), 0.0, 1), (Some([-45.0, 0.0]), 90.0, 1)] {
+        let spec = |layer| SceneSpec { optics, stage_deg, ..ortho(mount(Some(layer)), grid.clone(), 8, 8, 120.0) };
+        let g = &table[grain];
+        let d = max_difference(&spec(rock(point)), &spec(plate_of(&g.mineral, g.euler_deg)));
+        assert!(d < 1e-6, "point {point:?}, stage {stage_deg}°: differs from the {} plate by {d}", g.mineral);
+        let other = &table[1 - grain];
+        let d = max_difference(&spec(rock(point)), &spec(plate_of(&other.mineral, other.euler_deg)));
+        assert!(d > 1e-3, "point {point:?}, stage {stage_deg}°: the other grain's figure too ({d})");
+    }
+    let orthoscopic = SceneSpec { ..ortho(mount(Some(rock(Some([1.0, 0.0])))), grid.clone(), 8, 8, 120.0) };
+    assert!(Scene::new(orthoscopic).unwrap_err().to_string().contains("only in conoscopy"));
+    let outside = SceneSpec { optics, ..ortho(mount(Some(rock(Some([61.0, 0.0])))), grid, 8, 8, 120.0) };
+    assert!(Scene::new(outside).unwrap_err().to_string().contains("in the field of view"));
 }

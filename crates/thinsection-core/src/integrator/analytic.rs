@@ -76,6 +76,11 @@ impl Analytic {
     pub fn image_f32(&self, scene: &Scene) -> Vec<f32> {
         let film = scene.film();
         let l = self.wavelengths;
+        let every_pixel = self.done == film.pixels() && self.lit.iter().enumerate().all(|(i, &p)| i == p as usize);
+        if every_pixel {
+            // Orthoscopy, complete: the pixel spectra are the image, in order.
+            return self.data.par_iter().map(|&x| x as f32).collect();
+        }
         let mut img = vec![0f32; film.pixels() * l];
         for (i, &p) in self.lit[..self.done].iter().enumerate() {
             for (d, &s) in img[p as usize * l..(p as usize + 1) * l].iter_mut().zip(&self.data[i * l..(i + 1) * l]) {

@@ -83,11 +83,13 @@ impl Scene {
             return rays.iter().try_for_each(|r| self.add_spectrum(r, st, weight, out));
         };
         let (s, c) = self.stage_sin_cos;
+        let (dx, dy) = self.specimen_offset_um;
         // (grain, points, first ray) in order of first appearance: deterministic.
         let mut groups: [(u32, u32, usize); MAX_GROUPS] = [(0, 0, 0); MAX_GROUPS];
         let mut n = 0;
         for (i, ray) in rays.iter().enumerate() {
-            let id = if ray.tangential.tau() == 0.0 { map.grain_at(c * ray.x_um + s * ray.y_um, -s * ray.x_um + c * ray.y_um) } else { None };
+            let (x, y) = (ray.x_um + dx, ray.y_um + dy); // as `specimen_at`
+            let id = if ray.tangential.tau() == 0.0 { map.grain_at(c * x + s * y, -s * x + c * y) } else { None };
             match id.map(|id| (id, groups[..n].iter().position(|g| g.0 == id))) {
                 Some((_, Some(k))) => groups[k].1 += 1,
                 Some((id, None)) if n < MAX_GROUPS => {

@@ -103,6 +103,11 @@ pub enum LayerSpec {
         name: String,
         thickness_um: f64,
         grains: RockGrains,
+        /// Conoscopy: the point of the field (lab frame, µm from the field's centre, x
+        /// right, y up) the conoscopic rays cross, so whose grain the figure shows (the
+        /// stage turns the rock beneath it); `None`: the centre, the crosshair.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        conoscopic_point_um: Option<[f64; 2]>,
     },
 }
 
@@ -190,6 +195,9 @@ pub struct Scene {
     tube_children: Vec<Children>,
     /// (sin, cos) of the stage rotation of the specimen (lab frame).
     stage_sin_cos: (f64, f64),
+    /// Lab point (µm) the rays cross the specimen at, added to a ray's position:
+    /// a rock's `conoscopic_point_um` in conoscopy, else (0, 0).
+    specimen_offset_um: (f64, f64),
     /// Normalised probabilities of the wavelength samples for one-wavelength rays.
     pub wavelength_pdf: Vec<f64>,
     wavelength_cdf: Vec<f64>,
@@ -275,6 +283,7 @@ impl Scene {
         let mut table = MaterialTable::new(&spec.minerals);
 
         let half_width = 0.5 * spec.film.field_of_view_um;
+        let mut specimen_offset_um = (0.0, 0.0);
         let mut layers = Vec::with_capacity(spec.layers.len());
         let mut tube = Vec::new();
         let mut birefringent = 0;
@@ -330,8 +339,19 @@ impl Scene {
                         }
                     }
                 }
-                LayerSpec::Rock { thickness_um, grains, .. } => {
+                LayerSpec::Rock { thickness_um, grains, conoscopic_point_um, .. } => {
                     thickness(&key("thickness_um"), *thickness_um, false)?;
+                    if let Some(p) = conoscopic_point_um {
+                        let k = key("conoscopic_point_um");
+                        let (hx, hy) = (half_width, half_width * spec.film.height as f64 / spec.film.width as f64);
+                        if !spec.optics.is_conoscopic() {
+                            return Err(Error::param(k, format!("{p:?}"), "is used only in conoscopy"));
+                        }
+                        if !(p[0].abs() <= hx && p[1].abs() <= hy) {
+                            return Err(Error::param(k, format!("{p:?}"), format!("must lie in the field of view: |x| ≤ {hx}, |y| ≤ {hy} µm")));
+                        }
+                        specimen_offset_um = (p[0], p[1]);
+                    }
                     birefringent += 1;
                     specimens += 1;
                     let (labels, table_of_grains) = match grains {
@@ -403,6 +423,7 @@ impl Scene {
             tube_children,
             polars,
             stage_sin_cos: spec.stage_deg.to_radians().sin_cos(),
+            specimen_offset_um,
             spec,
             wavelengths_nm,
             materials,
@@ -437,6 +458,7 @@ impl Scene {
     /// applied (the specimen frame is the lab frame rotated by the stage angle).
     pub fn specimen_at(&self, x_um: f64, y_um: f64) -> Option<LocalCrystal> {
         let (s, c) = self.stage_sin_cos;
+        let (x_um, y_um) = (x_um + self.specimen_offset_um.0, y_um + self.specimen_offset_um.1);
         self.layers.iter().find_map(|l| match l {
             Layer::Specimen(sp) => {
                 let mut local = sp.at(c * x_um + s * y_um, -s * x_um + c * y_um);

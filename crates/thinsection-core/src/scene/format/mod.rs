@@ -172,6 +172,9 @@ pub struct RockKeys {
     pub kappa: Option<f64>,
     pub thickness_um: f64,
     pub pixel_um: Option<f64>,
+    /// Conoscopy: the point of the field (µm from its centre, x right, y up) whose grain
+    /// the conoscope shows; `None`: the centre (the crosshair).
+    pub conoscopic_point_um: Option<[f64; 2]>,
     /// An imported label image and its grain table (absolute paths).
     pub labels: Option<String>,
     pub table: Option<String>,
@@ -237,6 +240,9 @@ impl Serialize for RockKeys {
         m.serialize_entry("thickness_um", &self.thickness_um)?;
         if let Some(p) = self.pixel_um {
             m.serialize_entry("pixel_um", &p)?;
+        }
+        if let Some(p) = self.conoscopic_point_um {
+            m.serialize_entry("conoscopic_point_um", &p)?;
         }
         m.end()
     }
@@ -373,6 +379,8 @@ fn show_key(k: &str) -> String {
 #[derive(Debug, Clone, PartialEq)]
 enum Checked {
     E([f64; 3]),
+    /// A point [x, y].
+    P([f64; 2]),
     /// Three principal indices.
     N([f64; 3]),
     Modes(Vec<(String, f64)>),
@@ -491,6 +499,14 @@ impl<'a> Tab<'a> {
     fn f(&self, name: &str) -> Result<f64> {
         match self.get(name)? {
             Some(Checked::F(x)) => Ok(x),
+            other => unreachable_kind(self.schema, name, &other),
+        }
+    }
+
+    fn opt_point(&self, name: &str) -> Result<Option<[f64; 2]>> {
+        match self.get(name)? {
+            Some(Checked::P(p)) => Ok(Some(p)),
+            None => Ok(None),
             other => unreachable_kind(self.schema, name, &other),
         }
     }
@@ -687,6 +703,16 @@ fn check(key: &Key, path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<C
             match xyz {
                 Some(a) if a.iter().any(|&x| x != 0.0) => Ok(Checked::E([a[0], a[1], a[2]])),
                 _ => Err(key_err(path, Some(v), "must be a direction [x, y, z]: three finite numbers, not all zero")),
+            }
+        }
+        Kind::Point => {
+            let xy: Option<Vec<f64>> = match v {
+                Value::Array(a) if a.len() == 2 => a.iter().map(|x| x.as_f64().filter(|x| x.is_finite())).collect(),
+                _ => None,
+            };
+            match xy {
+                Some(a) => Ok(Checked::P([a[0], a[1]])),
+                None => Err(key_err(path, Some(v), "must be a point [x, y]: two finite numbers (µm)")),
             }
         }
         Kind::Exposure => match v {
@@ -918,6 +944,7 @@ fn read_rock(t: &Tab, check_range: &dyn Fn(&str, &str) -> Result<()>, base_dir: 
         kappa,
         thickness_um: t.f("thickness_um")?,
         pixel_um: t.opt_f("pixel_um")?,
+        conoscopic_point_um: t.opt_point("conoscopic_point_um")?,
         labels: None,
         table: None,
         ebsd: None,
@@ -977,6 +1004,7 @@ fn read_imported_rock(t: &Tab, check_range: &dyn Fn(&str, &str) -> Result<()>, b
         kappa: None,
         thickness_um,
         pixel_um,
+        conoscopic_point_um: t.opt_point("conoscopic_point_um")?,
         labels: None,
         table: None,
         ebsd: None,
@@ -1523,6 +1551,17 @@ impl SceneFile {
         if px > MAX_FILM_PIXELS {
             return Err(key_err("film", None, format!("{} × {} = {px} pixels is too many (at most {MAX_FILM_PIXELS})", film.width, film.height)));
         }
+        if let Some(p) = rock.as_ref().and_then(|r| r.conoscopic_point_um) {
+            let key = "rock.conoscopic_point_um";
+            let err = |message: String| Error::Key { key: key.into(), value: Some(format!("[{}, {}]", value::show_float(p[0]), value::show_float(p[1]))), message };
+            if microscope.mode != Mode::Conoscopic {
+                return Err(err("is used only in conoscopy (microscope.mode = 'conoscopic'); in orthoscopy the film shows the whole field".into()));
+            }
+            let (hx, hy) = (0.5 * film.field_of_view_um, 0.5 * film.field_of_view_um * film.height as f64 / film.width as f64);
+            if p[0].abs() > hx || p[1].abs() > hy {
+                return Err(err(format!("must lie in the field of view: |x| ≤ {}, |y| ≤ {} µm", value::show_float(hx), value::show_float(hy))));
+            }
+        }
         if let Some(r) = rock.as_ref().filter(|r| r.map.is_none()) {
             // The map covers the field at every stage angle: its size and grain count.
             let p = r.params();
@@ -1680,6 +1719,7 @@ impl SceneFile {
                     Some(m) => RockGrains::Map { labels: m.labels.clone(), table: m.grains.clone() },
                     None => RockGrains::Generated(r.params()),
                 },
+                conoscopic_point_um: r.conoscopic_point_um,
             }),
             None => layers.push(LayerSpec::Specimen {
                 name: if s.name.is_empty() { "specimen".into() } else { s.name.clone() },

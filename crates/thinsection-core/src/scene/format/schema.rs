@@ -63,6 +63,8 @@ pub enum Kind {
     Phases,
     /// Three finite numbers, not all zero: a direction [x, y, z].
     Vector,
+    /// Two finite numbers: a point [x, y] of the field.
+    Point,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -178,6 +180,7 @@ pub const KEYS: &[Key] = &[
     key("rock", "kappa", Kind::Number { lo: Lo::Ge(0.0), hi: Hi::Le(MAX_CONCENTRATION), note: "" }, "", N(10.0)),
     key("rock", "thickness_um", THICKNESS, "µm", N(30.0)),
     key("rock", "pixel_um", THICKNESS, "µm", Absent),
+    Key { also: "conoscopic only", ..key("rock", "conoscopic_point_um", Kind::Point, "µm", Absent) },
     Key { also: "with `table`", ..key("rock", "labels", Kind::File, "path", Absent) },
     Key { also: "with `labels`", ..key("rock", "table", Kind::File, "path", Absent) },
     key("rock", "ebsd", Kind::File, "path", Absent),
@@ -322,6 +325,7 @@ impl Key {
             Kind::Twins => format!("a table `{{ mineral = law, … }}`, laws {}", choices(crate::rock::twins::NAMES)),
             Kind::Phases => "a table `{ phase = mineral, … }`".into(),
             Kind::Vector => "`[x, y, z]`, finite, not zero".into(),
+            Kind::Point => "`[x, y]`, finite, inside the field".into(),
         };
         if self.also.is_empty() {
             base
