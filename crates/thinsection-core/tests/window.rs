@@ -3,13 +3,22 @@
 //! and conoscopy; the map estimator refuses them.
 
 use thinsection_core::image::SpectralImage;
-use thinsection_core::integrator::render;
+use thinsection_core::integrator::{render, Renderer};
 use thinsection_core::scene::format::SceneFile;
 
 fn image(toml: &str) -> SpectralImage {
     let file = SceneFile::from_toml(toml, None).unwrap_or_else(|e| panic!("{e}\n{toml}"));
     let scene = file.build().unwrap();
-    render(&scene, &file.settings()).unwrap().0
+    let img = render(&scene, &file.settings()).unwrap().0;
+    // The f32 image (what Python receives) is the same image cast, window or not.
+    let mut r = Renderer::new(&scene, &file.settings()).unwrap();
+    while !r.is_done() {
+        r.run_pass(&scene, u64::MAX).unwrap();
+    }
+    let f = r.image_f32(&scene);
+    assert_eq!(f.len(), img.data.len());
+    assert!(f.iter().zip(&img.data).all(|(a, b)| a.to_bits() == (*b as f32).to_bits()), "image_f32 differs\n{toml}");
+    img
 }
 
 fn window(x: u32, y: u32, w: u32, h: u32) -> String {

@@ -96,9 +96,9 @@ impl PyRenderer {
     fn image_f32<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let (scene, renderer, pool) = (&self.scene, &self.renderer, &self.pool);
         let data = guard_detached(py, || -> Result<_, Error> { Ok(pool.install(|| renderer.image_f32(scene))) })?;
-        let film = scene.film();
+        let w = scene.film().rendered();
         let arr = guard(|| {
-            Array3::from_shape_vec((film.height as usize, film.width as usize, scene.n_wavelengths()), data)
+            Array3::from_shape_vec((w.height as usize, w.width as usize, scene.n_wavelengths()), data)
                 .map_err(|e| Error::Scene(format!("image shape: {e}")))
         })?;
         Ok(arr.into_pyarray(py))

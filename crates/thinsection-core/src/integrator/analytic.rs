@@ -78,14 +78,17 @@ impl Analytic {
     pub fn image_f32(&self, scene: &Scene) -> Vec<f32> {
         let film = scene.film();
         let l = self.wavelengths;
-        let every_pixel = self.done == film.pixels() && self.lit.iter().enumerate().all(|(i, &p)| i == p as usize);
+        let w = film.rendered();
+        let n = w.width as usize * w.height as usize;
+        let every_pixel = self.done == n && self.lit.iter().enumerate().all(|(i, &p)| i == film.image_index(p));
         if every_pixel {
             // Orthoscopy, complete: the pixel spectra are the image, in order.
             return self.data.par_iter().map(|&x| x as f32).collect();
         }
-        let mut img = vec![0f32; film.pixels() * l];
+        let mut img = vec![0f32; n * l];
         for (i, &p) in self.lit[..self.done].iter().enumerate() {
-            for (d, &s) in img[p as usize * l..(p as usize + 1) * l].iter_mut().zip(&self.data[i * l..(i + 1) * l]) {
+            let k = film.image_index(p);
+            for (d, &s) in img[k * l..(k + 1) * l].iter_mut().zip(&self.data[i * l..(i + 1) * l]) {
                 *d = s as f32;
             }
         }
