@@ -1,7 +1,8 @@
 //! Renders the paper's Fig. 5 scene (calcite 30 µm, axis normal, 64 × 48, conoscopic)
 //! with one integrator, for profiling: `cargo run --release --example profile -- coherent 16`
 //! (rays per pixel; for `map` the total rays; for `analytic` the supersampling), or the
-//! paper's Fig. 6 wedge with a third argument `wedge`.
+//! paper's Fig. 6 wedge with a third argument `wedge`, or any scene in the core's JSON
+//! (`thinsection.Scene.to_core_json()`) given as a path ending in `.json`.
 
 use thinsection_core::camera::{ConoscopeModel, Optics};
 use thinsection_core::film::Film;
@@ -44,7 +45,10 @@ fn main() {
         ],
         minerals: Vec::new(),
     };
-    let spec = if wedge {
+    let file = args.get(3).filter(|s| s.ends_with(".json"));
+    let spec = if let Some(path) = file {
+        SceneSpec::from_json(&std::fs::read_to_string(path).expect("readable scene file")).expect("a core scene")
+    } else if wedge {
         let mut s = spec;
         s.optics = Optics::Orthoscopic;
         s.film = Film { width: 200, height: 50, field_of_view_um: 300.0 };

@@ -269,6 +269,29 @@ impl Medium {
         self.modes_real(tan, dir).unwrap_or_else(|| self.modes_complex(tan, dir))
     }
 
+    /// The forward and the backward modes ([`Medium::modes`] both ways): a biaxial
+    /// medium solves its quartic once for both.
+    pub fn modes_both(&self, tan: &Tangential) -> [[Mode; 2]; 2] {
+        match self {
+            Medium::Biaxial { eps } => general_modes_both(eps, tan, false),
+            _ => [self.modes(tan, Propagation::Forward), self.modes(tan, Propagation::Backward)],
+        }
+    }
+
+    /// [`Medium::modes`] by the general solver alone: for a biaxial medium, the quartic's
+    /// roots from Aberth's circle start, without the Fresnel estimates. For tests that
+    /// check the fast path against it.
+    #[doc(hidden)]
+    pub fn modes_reference(&self, tan: &Tangential, dir: Propagation) -> [Mode; 2] {
+        match self {
+            Medium::Biaxial { eps } => {
+                let [f, b] = general_modes_both(eps, tan, true);
+                if dir == Propagation::Forward { f } else { b }
+            }
+            _ => self.modes(tan, dir),
+        }
+    }
+
     /// Both modes propagating (the case of every ray entering from air): the same
     /// construction as [`Medium::modes_complex`] in real arithmetic. `None` if a mode is
     /// evanescent.
@@ -408,37 +431,111 @@ impl Poly {
     }
 }
 
-/// The four roots of a quartic (leading coefficient ≠ 0) by the Aberth-Ehrlich
-/// iteration (to 1e-12, at most 200 sweeps), polished by Newton's method.
-fn quartic_roots(p: &Poly) -> [C; 4] {
-    let lead = p.0[4];
-    // Cauchy's bound on the roots' moduli; start on a circle inside it, off the axes.
-    let bound = 1.0 + p.0[..4].iter().map(|c| (c / lead).abs()).fold(0.0, f64::max);
-    let mut ev: [C; 4] = std::array::from_fn(|k| C::from_polar(0.5 * bound, 0.4 + k as f64 * std::f64::consts::FRAC_PI_2));
-    for _ in 0..200 {
+/// Where the Aberth-Ehrlich iteration of [`quartic_roots`] starts.
+#[derive(Debug, Clone, Copy)]
+enum RootStart {
+    /// On a circle inside Cauchy's bound, off the axes: finds any roots (the reference).
+    Circle,
+    /// Near the given estimates (see [`fresnel_estimates`]); the circle if they do not
+    /// converge within [`ESTIMATE_SWEEPS`].
+    Near([C; 4]),
+}
+
+/// Sweeps allowed from the estimates before restarting on the circle.
+const ESTIMATE_SWEEPS: usize = 50;
+
+/// Simultaneous Aberth-Ehrlich sweeps from `ev` until every step is below 1e-12 of its
+/// root (true) or `max_sweeps` are done (false).
+fn aberth(p: &Poly, ev: &mut [C; 4], max_sweeps: usize) -> bool {
+    let one = C::new(1.0, 0.0);
+    for _ in 0..max_sweeps {
         let mut worst = 0.0_f64;
         for k in 0..4 {
             let z = ev[k];
             let (f, df) = (p.eval(z), p.deriv(z));
-            if f.norm() == 0.0 {
+            if f.norm_sqr() == 0.0 {
                 continue;
             }
             let ratio = f / df;
-            let repulsion: C = (0..4).filter(|&j| j != k).map(|j| C::new(1.0, 0.0) / (z - ev[j])).sum();
-            let step = ratio / (C::new(1.0, 0.0) - ratio * repulsion);
+            let repulsion: C = (0..4).filter(|&j| j != k).map(|j| one / (z - ev[j])).sum();
+            let step = ratio / (one - ratio * repulsion);
             if step.re.is_finite() && step.im.is_finite() {
                 ev[k] = z - step;
-                worst = worst.max(step.norm() / (1.0 + z.norm()));
+                // |·| as √(|·|²): the same value as `norm` (hypot) to rounding, faster.
+                worst = worst.max(step.norm_sqr().sqrt() / (1.0 + z.norm_sqr().sqrt()));
             }
         }
         if worst < 1e-12 {
-            break;
+            return true;
         }
     }
+    false
+}
+
+/// [`aberth`] on the real axis, for four real roots: false if it does not converge
+/// within `max_sweeps` (complex roots, which real iterates cannot reach).
+fn aberth_real(p: &Poly, ev: &mut [f64; 4], max_sweeps: usize) -> bool {
+    let c = &p.0;
+    for _ in 0..max_sweeps {
+        let mut worst = 0.0_f64;
+        for k in 0..4 {
+            let z = ev[k];
+            let f = (((c[4] * z + c[3]) * z + c[2]) * z + c[1]) * z + c[0];
+            let df = ((4.0 * c[4] * z + 3.0 * c[3]) * z + 2.0 * c[2]) * z + c[1];
+            if f == 0.0 {
+                continue;
+            }
+            let ratio = f / df;
+            let repulsion: f64 = (0..4).filter(|&j| j != k).map(|j| 1.0 / (z - ev[j])).sum();
+            let step = ratio / (1.0 - ratio * repulsion);
+            if !step.is_finite() {
+                return false;
+            }
+            ev[k] = z - step;
+            worst = worst.max(step.abs() / (1.0 + z.abs()));
+        }
+        if worst < 1e-12 {
+            return true;
+        }
+    }
+    false
+}
+
+/// The four roots of a quartic (leading coefficient ≠ 0) by the Aberth-Ehrlich
+/// iteration (to 1e-12, at most 200 sweeps), polished by Newton's method.
+fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
+    let lead = p.0[4];
+    // Cauchy's bound on the roots' moduli; start on a circle inside it, off the axes.
+    let circle = || {
+        let bound = 1.0 + p.0[..4].iter().map(|c| (c / lead).abs()).fold(0.0, f64::max);
+        std::array::from_fn(|k| C::from_polar(0.5 * bound, 0.4 + k as f64 * std::f64::consts::FRAC_PI_2))
+    };
+    let ev = match start {
+        RootStart::Near(estimates) => {
+            // Real roots (every propagating mode of a lossless medium) from real
+            // estimates: the same iteration in real arithmetic; else the complex one.
+            let mut re = estimates.map(|z| z.re);
+            let mut ev = estimates;
+            if aberth_real(p, &mut re, ESTIMATE_SWEEPS) {
+                re.map(C::from)
+            } else if aberth(p, &mut ev, ESTIMATE_SWEEPS) {
+                ev
+            } else {
+                let mut ev = circle();
+                aberth(p, &mut ev, 200);
+                ev
+            }
+        }
+        RootStart::Circle => {
+            let mut ev = circle();
+            aberth(p, &mut ev, 200);
+            ev
+        }
+    };
     let newton = |mut q: C, f: &dyn Fn(C) -> C, df: &dyn Fn(C) -> C| {
         for _ in 0..6 {
             let d = df(q);
-            if d.norm() == 0.0 {
+            if d.norm_sqr() == 0.0 {
                 break;
             }
             let step = f(q) / d;
@@ -446,6 +543,10 @@ fn quartic_roots(p: &Poly) -> [C; 4] {
                 break;
             }
             q -= step;
+            // Converged (a further step changes nothing beyond rounding).
+            if step.norm_sqr() <= 1e-34 * (1.0 + q.norm_sqr()) {
+                break;
+            }
         }
         q
     };
@@ -454,7 +555,7 @@ fn quartic_roots(p: &Poly) -> [C; 4] {
     // come out as a complex pair: it is the simple root of p′ there.
     for i in 0..4 {
         for j in i + 1..4 {
-            if (q[i] - q[j]).norm() <= 1e-6 * (1.0 + q[i].norm()) {
+            if (q[i] - q[j]).norm_sqr().sqrt() <= 1e-6 * (1.0 + q[i].norm_sqr().sqrt()) {
                 let d = newton((q[i] + q[j]) * 0.5, &|x| p.deriv(x), &|x| p.deriv2(x));
                 q[i] = d;
                 q[j] = d;
@@ -468,6 +569,41 @@ fn quartic_roots(p: &Poly) -> [C; 4] {
         }
     }
     q
+}
+
+/// Estimates of the four roots q of det(ε + kkᵀ − |k|²I) = 0, k = (ξ, 0, q), for a
+/// real symmetric ε (in the plane-of-incidence frame): for a wave normal ŝ the two
+/// indices solve Fresnel's equation (ŝᵀεŝ) n⁴ − (tr adj ε − ŝᵀ (adj ε) ŝ) n² + det ε = 0
+/// (Born & Wolf §15.2, written with the adjugate); each branch and direction takes
+/// q = ±√(n² − ξ²) with ŝ ∥ (ξ, 0, q), two fixed-point steps from n̄² = tr ε / 3. The
+/// error is of order (n_γ − n_α)³, so Aberth's iteration converges in about two sweeps
+/// instead of a few dozen. Small distinct imaginary parts keep estimates that coincide
+/// (along an optic axis) apart. `None` when a mode would be evanescent: the circle start.
+fn fresnel_estimates(e: &Matrix3<f64>, xi: f64) -> Option<[C; 4]> {
+    let det = e.determinant();
+    let adj = e.try_inverse()? * det;
+    let tr_adj = adj.trace();
+    let start = e.trace() / 3.0 - xi * xi;
+    if !(start > 0.0 && det > 0.0) {
+        return None;
+    }
+    let mut out = [C::new(0.0, 0.0); 4];
+    for (i, (sign, branch)) in [(1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0)].into_iter().enumerate() {
+        let mut q = sign * start.sqrt();
+        for _ in 0..2 {
+            let s = Vector3::new(xi, 0.0, q) / (xi * xi + q * q).sqrt();
+            let a = s.dot(&(e * s));
+            let b = tr_adj - s.dot(&(adj * s));
+            let disc = (b * b - 4.0 * a * det).max(0.0);
+            let q2 = (b + branch * disc.sqrt()) / (2.0 * a) - xi * xi;
+            if !(q2 > 0.0) {
+                return None;
+            }
+            q = sign * q2.sqrt();
+        }
+        out[i] = C::new(q, 1e-5 * (i + 1) as f64);
+    }
+    Some(out)
 }
 
 /// A unit vector of the null space of the singular 3 × 3 matrix `m` (rank 2: the largest
@@ -490,9 +626,20 @@ fn null_vector(m: &nalgebra::Matrix3<C>, k: &CVec3) -> CVec3 {
 }
 
 /// The eigenmodes of a medium of real symmetric ε for tangential vector `tan` towards
-/// `dir`: [`ModeKind::Fast`], then [`ModeKind::Slow`] (by Re q towards `dir`). Solved in
-/// the frame whose x axis is the plane of incidence, then rotated back.
+/// `dir`: [`ModeKind::Fast`], then [`ModeKind::Slow`] (by Re q towards `dir`).
 fn general_modes(eps_lab: &Matrix3<f64>, tan: &Tangential, dir: Propagation) -> [Mode; 2] {
+    let [f, b] = general_modes_both(eps_lab, tan, false);
+    match dir {
+        Propagation::Forward => f,
+        Propagation::Backward => b,
+    }
+}
+
+/// The forward and the backward eigenmodes of a medium of real symmetric ε (see
+/// [`general_modes`]): the quartic's four roots give both. Solved in the frame whose x
+/// axis is the plane of incidence, then rotated back. `reference`: the roots from the
+/// circle start alone (the solver without [`fresnel_estimates`], for tests).
+fn general_modes_both(eps_lab: &Matrix3<f64>, tan: &Tangential, reference: bool) -> [[Mode; 2]; 2] {
     let (c, s) = tan.azimuth_cos_sin();
     // r: plane-of-incidence frame → lab (about z by the azimuth).
     let r = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
@@ -509,50 +656,52 @@ fn general_modes(eps_lab: &Matrix3<f64>, tan: &Tangential, dir: Propagation) -> 
         .mul(m22.mul(m33).sub(m23.mul(m23)))
         .sub(m12.mul(m12.mul(m33).sub(m23.mul(m13))))
         .add(m13.mul(m12.mul(m23).sub(m22.mul(m13))));
-    let roots = quartic_roots(&det);
-    let sign = dir.sign();
+    let start = match (reference, fresnel_estimates(&e, xi)) {
+        (false, Some(estimates)) => RootStart::Near(estimates),
+        _ => RootStart::Circle,
+    };
+    let roots = quartic_roots(&det, start);
     let matrix = |q: C| {
         let k = CVec3::new(C::from(xi), C::from(0.0), q);
         let kk = k.x * k.x + k.z * k.z;
         nalgebra::Matrix3::<C>::from_fn(|i, j| C::from(e[(i, j)]) + k[i] * k[j] - if i == j { kk } else { C::from(0.0) })
     };
-    // Forward (for `dir`) roots: decaying towards `dir` if evanescent, else energy towards
-    // `dir` (S_z ∝ (εk)_z direction for the field; tested on the mode itself below).
-    let mut candidates: Vec<(C, CVec3, f64)> = roots
-        .iter()
-        .map(|&q| {
-            let k = CVec3::new(C::from(xi), C::from(0.0), q);
-            let best = null_vector(&matrix(q), &k);
-            let h = cross(&k, &best);
-            // Towards `dir`: decaying that way if evanescent, else carrying energy that way.
-            let towards = if q.im != 0.0 { q.im } else { poynting_z(&best, &h) } * sign;
-            (q, best, towards)
-        })
-        .collect();
-    // The two roots towards `dir` (by sign; by how far, should rounding blur a sign).
-    candidates.sort_by(|a, b| (b.2 > 0.0).cmp(&(a.2 > 0.0)).then(b.2.partial_cmp(&a.2).unwrap_or(std::cmp::Ordering::Equal)));
-    let mut chosen: Vec<(C, CVec3)> = candidates.iter().take(2).map(|(q, e, _)| (*q, *e)).collect();
-    chosen.sort_by(|a, b| (a.0.re * sign).partial_cmp(&(b.0.re * sign)).unwrap_or(std::cmp::Ordering::Equal));
-    let (q0, q1) = (chosen[0].0, chosen[1].0);
-    let degenerate = (q0 - q1).norm() <= 1e-7 * (1.0 + q0.norm());
+    // Per root: its field and how far it goes forward (+z): decaying that way if
+    // evanescent, else carrying energy that way.
+    let fields: [(C, CVec3, f64); 4] = roots.map(|q| {
+        let k = CVec3::new(C::from(xi), C::from(0.0), q);
+        let best = null_vector(&matrix(q), &k);
+        let h = cross(&k, &best);
+        (q, best, if q.im != 0.0 { q.im } else { poynting_z(&best, &h) })
+    });
     let to_lab = |v: CVec3| CVec3::new(v.x * c - v.y * s, v.x * s + v.y * c, v.z);
     let t_lab = tan.t();
-    if degenerate {
-        // Along an optic axis: any D ⟂ k; take D = ŝ and k × ŝ, E = ε⁻¹ D.
-        let q = (q0 + q1) * 0.5;
-        let k = CVec3::new(C::from(xi), C::from(0.0), q);
-        let inv = e.try_inverse().unwrap_or_else(Matrix3::identity).map(C::from);
-        let s_loc = CVec3::new(C::from(0.0), C::from(1.0), C::from(0.0));
-        let d1 = s_loc;
-        let d2 = cross(&k, &s_loc);
-        let e1 = to_lab(inv * d2);
-        let e2 = to_lab(inv * d1);
-        return [Mode::new(ModeKind::Fast, &t_lab, q, e1), Mode::new(ModeKind::Slow, &t_lab, q, e2)];
-    }
-    [
-        Mode::new(ModeKind::Fast, &t_lab, q0, to_lab(chosen[0].1)),
-        Mode::new(ModeKind::Slow, &t_lab, q1, to_lab(chosen[1].1)),
-    ]
+    [Propagation::Forward, Propagation::Backward].map(|dir| {
+        let sign = dir.sign();
+        let mut candidates = fields.map(|(q, e, f)| (q, e, f * sign));
+        // The two roots towards `dir` (by sign; by how far, should rounding blur a sign).
+        candidates.sort_by(|a, b| (b.2 > 0.0).cmp(&(a.2 > 0.0)).then(b.2.partial_cmp(&a.2).unwrap_or(std::cmp::Ordering::Equal)));
+        let mut chosen = [(candidates[0].0, candidates[0].1), (candidates[1].0, candidates[1].1)];
+        chosen.sort_by(|a, b| (a.0.re * sign).partial_cmp(&(b.0.re * sign)).unwrap_or(std::cmp::Ordering::Equal));
+        let (q0, q1) = (chosen[0].0, chosen[1].0);
+        let degenerate = (q0 - q1).norm() <= 1e-7 * (1.0 + q0.norm());
+        if degenerate {
+            // Along an optic axis: any D ⟂ k; take D = ŝ and k × ŝ, E = ε⁻¹ D.
+            let q = (q0 + q1) * 0.5;
+            let k = CVec3::new(C::from(xi), C::from(0.0), q);
+            let inv = e.try_inverse().unwrap_or_else(Matrix3::identity).map(C::from);
+            let s_loc = CVec3::new(C::from(0.0), C::from(1.0), C::from(0.0));
+            let d1 = s_loc;
+            let d2 = cross(&k, &s_loc);
+            let e1 = to_lab(inv * d2);
+            let e2 = to_lab(inv * d1);
+            return [Mode::new(ModeKind::Fast, &t_lab, q, e1), Mode::new(ModeKind::Slow, &t_lab, q, e2)];
+        }
+        [
+            Mode::new(ModeKind::Fast, &t_lab, q0, to_lab(chosen[0].1)),
+            Mode::new(ModeKind::Slow, &t_lab, q1, to_lab(chosen[1].1)),
+        ]
+    })
 }
 
 fn check_index(name: &str, n: f64) -> Result<()> {

@@ -172,6 +172,14 @@ impl Tracer {
     /// air, through `self.media` (source side first), back into air; the children are
     /// left in `self.children`. Children with identically zero amplitude are dropped.
     pub fn trace(&mut self, tan: &Tangential, wavelength_nm: f64) -> Result<()> {
+        let media = std::mem::take(&mut self.media);
+        let result = self.trace_through(&media, tan, wavelength_nm);
+        self.media = media;
+        result
+    }
+
+    /// [`Tracer::trace`] through `media` instead of `self.media`.
+    pub fn trace_through(&mut self, media: &[LayerMedium], tan: &Tangential, wavelength_nm: f64) -> Result<()> {
         let air = LayerMedium::AIR;
         let k0 = 2.0 * std::f64::consts::PI / (wavelength_nm * 1e-3); // rad/µm
         // Double buffer: swap the references, not the (kilobyte-sized) buffers.
@@ -192,12 +200,16 @@ impl Tracer {
         let mut prev = air.medium;
         // Forward modes of `prev` (when the previous crossing computed them) and of the
         // next medium, in two slots used alternately (modes are large: no copies).
-        let mut fwd: [Option<[Mode; 2]>; 2] = [None, None];
-        for (i, layer) in self.media.iter().chain(std::iter::once(&air)).enumerate() {
+        let mut fwd: [Option<ModeSet>; 2] = [None, None];
+        let mut cross = Crossing::EMPTY;
+        for (i, layer) in media.iter().chain(std::iter::once(&air)).enumerate() {
             let (a, b) = fwd.split_at_mut(1);
             let (prev_fwd, next_fwd) = if i % 2 == 0 { (&a[0], &mut b[0]) } else { (&b[0], &mut a[0]) };
             *next_fwd = None;
-            let crossing = crossing(prev, prev_fwd.as_ref(), layer, tan, k0, next_fwd)?;
+            // Written in place: a crossing is a few hundred bytes, returning it by value
+            // cost a copy per interface.
+            crossing(prev, prev_fwd.as_ref(), layer, tan, k0, next_fwd, &mut cross)?;
+            let crossing = &cross;
             scratch.len = 0;
             if layer.birefringent {
                 if out.len * 2 > MAX_CHILDREN {
@@ -268,6 +280,14 @@ impl Tracer {
 }
 
 impl Crossing {
+    const EMPTY: Crossing = Crossing {
+        t: Matrix2::new(C::ZERO, C::ZERO, C::ZERO, C::ZERO),
+        t_real: None,
+        diagonal: true,
+        modes: [None, None],
+        projectors: None,
+    };
+
     /// t · J.
     #[inline]
     fn apply(&self, j: &Matrix2<C>) -> Matrix2<C> {
@@ -294,35 +314,44 @@ pub fn mul_real_right(j: &Matrix2<C>, r: &Matrix2<f64>) -> Matrix2<C> {
 /// if known; `next_fwd` receives those of `next` if they were computed.
 fn crossing(
     prev: Medium,
-    prev_fwd: Option<&[Mode; 2]>,
+    prev_fwd: Option<&ModeSet>,
     next: &LayerMedium,
     tan: &Tangential,
     k0: f64,
-    next_fwd: &mut Option<[Mode; 2]>,
-) -> Result<Crossing> {
+    next_fwd: &mut Option<ModeSet>,
+    out: &mut Crossing,
+) -> Result<()> {
     let iso_pair = match (prev, next.medium) {
         (Medium::Isotropic { n: n1 }, Medium::Isotropic { n: n2 }) => transmission_isotropic(n1, n2, tan.tau()),
         _ => None,
     };
+    if let (Some(t), false) = (iso_pair, next.birefringent) {
+        // Isotropic to isotropic: a real diagonal matrix, no modes kept.
+        *out = Crossing { t, t_real: Some(t.map(|z| z.re)), diagonal: true, modes: [None, None], projectors: None };
+        return Ok(());
+    }
     let diagonal = iso_pair.is_some();
     let t = match iso_pair {
         Some(t) => t,
         None => {
-            let f = next_fwd.insert(next.medium.modes(tan, Propagation::Forward));
+            let f = &next_fwd.insert(ModeSet::of(&next.medium, tan)).forward;
             let computed;
             let inc = match prev_fwd {
-                Some(m) => m,
+                Some(m) => &m.forward,
                 None => {
                     computed = prev.modes(tan, Propagation::Forward);
                     &computed
                 }
             };
-            transmission(inc, &prev.modes(tan, Propagation::Backward), f)?
+            match prev_fwd.and_then(|m| m.backward.as_ref()) {
+                Some(back) => transmission(inc, back, f)?,
+                None => transmission(inc, &prev.modes(tan, Propagation::Backward), f)?,
+            }
         }
     };
     let mut modes = [None, None];
     if next.birefringent {
-        let f = next_fwd.get_or_insert_with(|| next.medium.modes(tan, Propagation::Forward));
+        let f = &next_fwd.get_or_insert_with(|| ModeSet::of(&next.medium, tan)).forward;
         for (m, out) in f.iter().zip(modes.iter_mut()) {
             if m.propagating {
                 let s = m.ray_direction();
@@ -344,17 +373,39 @@ fn crossing(
         }
     }
     let projectors = match (next.gyration, &modes, &next_fwd) {
-        (Some(g), [Some(a), Some(b)], Some(f)) => gyrotropic(&g, f, a, b).map(|(p, ma, mb)| {
+        (Some(g), [Some(a), Some(b)], Some(f)) => gyrotropic(&g, &f.forward, a, b).map(|(p, ma, mb)| {
             modes = [Some(ma), Some(mb)];
             p
         }),
         _ => None,
     };
     let t_real = t.iter().all(|z| z.im == 0.0).then(|| t.map(|z| z.re));
-    Ok(Crossing { t, t_real, diagonal, modes, projectors })
+    *out = Crossing { t, t_real, diagonal, modes, projectors };
+    Ok(())
 }
 
 type ModeStep = (f64, Vector2<f64>, f64);
+
+/// The forward modes of a medium and, where they came with them (a biaxial medium
+/// solves one quartic for both), its backward ones: the crossing out of the medium
+/// reuses them.
+#[derive(Debug, Clone, Copy)]
+struct ModeSet {
+    forward: [Mode; 2],
+    backward: Option<[Mode; 2]>,
+}
+
+impl ModeSet {
+    fn of(medium: &Medium, tan: &Tangential) -> ModeSet {
+        match medium {
+            Medium::Biaxial { .. } => {
+                let [forward, backward] = medium.modes_both(tan);
+                ModeSet { forward, backward: Some(backward) }
+            }
+            _ => ModeSet { forward: medium.modes(tan, Propagation::Forward), backward: None },
+        }
+    }
+}
 
 /// The elliptic modes of an optically active layer, to first order in the gyration: the
 /// lossless linear modes `f` (steps `a`, `b`: q, walk-off slope, decay) coupled by

@@ -2,7 +2,7 @@
 //! [`Scene::intensity`], and the exact reuse of normal-incidence traces (orthoscopy).
 
 use super::specimen::LocalCrystal;
-use super::stack::{self, Children, Tracer, MAX_CHILDREN};
+use super::stack::{self, Children, LayerMedium, Tracer, MAX_CHILDREN};
 use super::{Scene, NORMAL_REFERENCE_UM};
 use crate::camera::FilmRay;
 use crate::crystal::C;
@@ -14,7 +14,7 @@ use nalgebra::{Matrix2, Matrix3};
 impl Scene {
     /// Per-thread tracing state for this scene.
     pub fn tracer(&self) -> SceneTracer {
-        SceneTracer { tracer: Tracer::new(self.layers.len()), normal_key: None, normal: Vec::new() }
+        SceneTracer { tracer: Tracer::new(self.layers.len()), normal_key: None, normal: Vec::new(), oblique_key: None, oblique: Vec::new() }
     }
 
     /// Traces a film ray at wavelength sample `wl`. Leaves the children in
@@ -30,7 +30,7 @@ impl Scene {
     pub fn trace(&self, ray: &FilmRay, wl: usize, st: &mut SceneTracer) -> Result<()> {
         let local = self.specimen_at(ray.x_um, ray.y_um);
         if ray.tangential.tau() != 0.0 {
-            return self.trace_full(ray, local, wl, &mut st.tracer);
+            return self.trace_full(ray, local, wl, st);
         }
         let (entry, delta) = self.normal_entry(ray, local, wl, st)?;
         let children = entry.detail.children;
@@ -49,7 +49,7 @@ impl Scene {
     pub fn intensity(&self, ray: &FilmRay, wl: usize, st: &mut SceneTracer) -> Result<f64> {
         let local = self.specimen_at(ray.x_um, ray.y_um);
         if ray.tangential.tau() != 0.0 {
-            self.trace_full(ray, local, wl, &mut st.tracer)?;
+            self.trace_full(ray, local, wl, st)?;
             return Ok(self.polars.intensity(&st.tracer.children.total_jones()));
         }
         if let Some(spectrum) = self.grain_spectrum(ray, local, st)? {
@@ -65,7 +65,7 @@ impl Scene {
         let local = self.specimen_at(ray.x_um, ray.y_um);
         if ray.tangential.tau() != 0.0 {
             for (wl, o) in out.iter_mut().enumerate() {
-                self.trace_full(ray, local, wl, &mut st.tracer)?;
+                self.trace_full(ray, local, wl, st)?;
                 *o += weight * self.polars.intensity(&st.tracer.children.total_jones());
             }
             return Ok(());
@@ -146,9 +146,22 @@ impl Scene {
         Ok(())
     }
 
-    fn trace_full(&self, ray: &FilmRay, local: Option<LocalCrystal>, wl: usize, tracer: &mut Tracer) -> Result<()> {
-        self.media_at(local, wl, &mut tracer.media);
-        tracer.trace(&ray.tangential, self.wavelengths_nm[wl])?;
+    fn trace_full(&self, ray: &FilmRay, local: Option<LocalCrystal>, wl: usize, st: &mut SceneTracer) -> Result<()> {
+        // The media at `wl` depend only on the specimen crystal and its thickness: kept
+        // per wavelength for the next ray through the same (every ray of a plate).
+        let key = (specimen_key(local), local.map_or(0, |l| l.thickness_um.to_bits()));
+        if st.oblique_key != Some(key) {
+            st.oblique_key = Some(key);
+            st.oblique.resize_with(self.wavelengths_nm.len(), || (false, Vec::new()));
+            st.oblique.iter_mut().for_each(|(filled, _)| *filled = false);
+        }
+        let (filled, media) = &mut st.oblique[wl];
+        if !*filled {
+            self.media_at(local, wl, media);
+            *filled = true;
+        }
+        let tracer = &mut st.tracer;
+        tracer.trace_through(media, &ray.tangential, self.wavelengths_nm[wl])?;
         // Lens mapping (camera.rs): E_lab = R(φ)(E_p, E_s) out, (E_p, E_s) = R(−φ) E_lab in.
         let (c, s) = ray.tangential.azimuth_cos_sin();
         if s != 0.0 || c != 1.0 {
@@ -172,6 +185,10 @@ pub struct SceneTracer {
     /// The specimen crystal of the entries in `normal` (all share it).
     normal_key: Option<SpecimenKey>,
     normal: Vec<Option<NormalEntry>>,
+    /// The specimen crystal and thickness (bits) of the media in `oblique`.
+    oblique_key: Option<(SpecimenKey, u64)>,
+    /// Per wavelength sample: the media of the last oblique ray, if filled for that key.
+    oblique: Vec<(bool, Vec<LayerMedium>)>,
 }
 
 impl SceneTracer {
