@@ -80,6 +80,15 @@ def _why_missed(t: dict, rep: dict) -> str:
         return f"{t.get('value', 0):.1f}× at worst, ≤ {t['required']:g}× asked" + ("; " + ", ".join(notes) if notes else "") + why
     if i == "strip_time_to_quality":
         return f"{t.get('value', 0):.1f}× of the 10× asked"
+    if i in ("latency_preview", "latency_converged", "conoscopy_cost"):
+        lat = rep.get("latency") or {}
+        load = lat.get("other_cpu_cores") or 0.0
+        what = {"latency_preview": f"{(t.get('value') or 0) * 1e3:.0f} ms at worst",
+                "latency_converged": (f"{t['value']:.2f} s at worst" if t.get("value") else "not reached within the curve"),
+                "conoscopy_cost": f"{t.get('value', 0):.1f}×"}[i]
+        return (f"{what}, {t['required']:g}{'×' if i == 'conoscopy_cost' else ' s'} asked; every oblique ray × wavelength is"
+                " a full trace of the stack (modes and Fresnel coefficients at every interface), where a normal-incidence"
+                " λ-sample reuses one trace per wavelength" + (f"; other processes used {load:.1f} cores meanwhile" if load > 0.1 else ""))
     if i == "scaling":
         worst = [r for r in t.get("ratios", []) if r["speedup"] < 1.8]
         busy = [r for r in worst if r["other_cpu_cores"] > 0.1]
@@ -190,14 +199,68 @@ def _biaxial(bxs: dict) -> list[str]:
     return L
 
 
+def _latency(lat: dict) -> list[str]:
+    """The latency and oblique-cost tables (bench/latency.py, issue 14)."""
+    L = ["## Latency and the cost of oblique rays (issue 14)", ""]
+    m = lat.get("machine") or {}
+    la0, la1 = lat["loadavg_before"][0], lat["loadavg_after"][0]
+    L += [f"Measured by `{lat.get('command', 'python -m bench --only latency')}` on {lat['started']}"
+          f" ({m.get('cpu_model', '?')}, {m.get('cores_available', '?')} cores; git {lat.get('git_commit')}"
+          f"{', uncommitted changes in crates/' if lat.get('git_core_dirty') else ''}), {lat['wall_s']:.0f} s;"
+          f" other processes used {_f(lat.get('other_cpu_cores'), '.2f')} cores on average meanwhile, 1-minute load"
+          f" average {la0:.2f} before, {la1:.2f} after. Each time is the wall time of one frame from scratch"
+          " (construction + passes + image) in a warm process. Targets on 2 cores at 256²: preview"
+          f" ≤ {lat['targets']['preview_s'] * 1e3:.0f} ms, converged (mean ΔE00 < 1 against `analytic`)"
+          f" ≤ {lat['targets']['converged_s']:g} s.", ""]
+    if lat.get("quick"):
+        L += ["> **Quick run**: small films, short renders; the numbers are indicative only.", ""]
+    rows = []
+    for name, sc in lat["scenes"].items():
+        for n, r in sc["threads"].items():
+            c = r.get("converged")
+            conv = (f"{c['wall_s'] * 1e3:.0f} ms ({_INTEG.get(c['integrator'], c['integrator'])}"
+                    f" {c['amount'] if c['integrator'] == 'analytic' else str(c['amount'] // sc['lit_pixels']) + ' rays/px'},"
+                    f" ΔE00 {c['delta_e00']['mean']:.2f})") if c else "not reached"
+            met_p = r["preview"]["wall_s"] <= lat["targets"]["preview_s"]
+            met_c = bool(c) and c["wall_s"] <= lat["targets"]["converged_s"]
+            rows.append([f"`{name}`", f"{sc['film'][0]}²", n,
+                         f"{r['preview']['wall_s'] * 1e3:.0f} ms ({r['preview']['film'][0]}², ΔE00 {r['preview']['delta_e00']['mean']:.2f})"
+                         + (f" **{'met' if met_p else 'missed'}**" if n == "2" else ""),
+                         f"{r['first_full_frame']['wall_s'] * 1e3:.0f} ms (ΔE00 {r['first_full_frame']['delta_e00']['mean']:.2f})",
+                         conv + (f" **{'met' if met_c else 'missed'}**" if n == "2" else "")])
+    L += _table(["scene", "film", "threads", "preview (coarse film, 1 ray/px)", "first full frame (1 ray/px)",
+                 "converged (first render with mean ΔE00 < 1)"], rows)
+    cost = lat.get("cost")
+    if cost:
+        t1 = min(cost["threads"])
+        rows = []
+        for key, v in cost["per_core"].items():
+            name, n = key.split("/")
+            ratio = cost["cost_vs_wedge"].get(f"{name}_vs_wedge") if int(n) == t1 else None
+            sp = cost["speedup"].get(name) if int(n) == max(cost["threads"]) else None
+            rows.append([f"`{name}`", n, _m(v, 1e6, ".2f"),
+                         (f"{ratio:.1f}×" + (f" **{'met' if ratio <= cost['targets']['conoscopy_vs_orthoscopy'] else 'missed'}**"
+                                             f" (≤ {cost['targets']['conoscopy_vs_orthoscopy']:g}×)" if name == "fig5_vertical" else ""))
+                         if ratio else ("1 (the reference)" if name == "wedge" and int(n) == t1 else ""),
+                         (f"{sp:.2f}× **{'met' if sp >= cost['targets']['speedup_1_to_2'] else 'missed'}**"
+                          f" (≥ {cost['targets']['speedup_1_to_2']:g}×)") if sp else ""])
+        L += [f"Cost of a λ-sample, `coherent` with all wavelengths, each scene on its own film: median of {cost['rounds']}"
+              f" interleaved rounds of about {cost['target_s']:g} s per render (load average {cost['loadavg_before'][0]:.2f}"
+              f" before, {cost['loadavg_after'][0]:.2f} after).", ""]
+        L += _table(["scene", "threads", "M λ-samples/s/core", f"cost per λ-sample × the wedge's ({t1} thread)",
+                     "speedup 1 → 2 threads"], rows)
+    return L
+
+
 def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
     L: list[str] = ["# Benchmarks", ""]
     if "command" not in rep:  # only the start-up or biaxial part was ever measured here
-        parts = [p for p in ("startup", "biaxial") if rep.get(p)]
+        parts = [p for p in ("startup", "biaxial", "latency") if rep.get(p)]
         L += [f"Generated by {' and '.join(f'`python -m bench --only {p}`' for p in parts)}; the results are in"
               f" `{json_path}`. Do not edit by hand.", ""]
         L += _startup(rep["startup"]) if rep.get("startup") else []
         L += _biaxial(rep["biaxial"]) if rep.get("biaxial") else []
+        L += _latency(rep["latency"]) if rep.get("latency") else []
         return "\n".join(L)
     quick = rep["config"]["quick"]
     L += [f"Generated by `{rep['command']}` on {rep['started']} ({rep['total_s']:.0f} s);"
@@ -308,6 +371,8 @@ def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
 
     if rep.get("biaxial"):
         L += _biaxial(rep["biaxial"])
+    if rep.get("latency"):
+        L += _latency(rep["latency"])
 
     # Convergence ------------------------------------------------------------------
     L += ["## Convergence against the supersampled analytic reference", "",

@@ -1,6 +1,6 @@
 """The benchmark: thinsection's estimators against the paper's budget and Mitsuba 3.
 
-``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial]``
+``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|latency]``
 (from the repository root; bench/README.md) measures, in one run on one machine:
 
 - per scene (the paper's Fig. 6 wedge and Fig. 5 conoscopic figures, and a
@@ -16,6 +16,9 @@
   (:mod:`.startup`);
 - the cost per wavelength sample of biaxial conoscopic figures against the uniaxial
   Fig. 5 figure, interleaved in fresh processes (:mod:`.biaxial`, issue 12);
+- with ``--only latency``: the time to a preview and to a converged 256² conoscopic
+  frame, and the cost of a conoscopic λ-sample against an orthoscopic one
+  (:mod:`.latency`, issue 14);
 
 then writes ``DIR/bench.json`` and regenerates ``BENCHMARKS.md`` (:mod:`.report`).
 Definitions of every number are in the JSON (``definitions``) and in BENCHMARKS.md.
@@ -38,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from . import biaxial as bx
+from . import latency as lt
 from . import startup as su
 from . import suite
 from .measure import cores, cpu_model, cpu_snapshot, log_crossing, log_lerp, other_cpu_cores
@@ -762,6 +766,40 @@ def evaluate_targets(rep: dict) -> list[dict]:
         t.update(met=None, measured="; ".join(f"{p['scene']}/{p['integrator']}: {p['error']}" for p in rows
                                                if p.get("error")) or "not measured")
     out.append(t)
+
+    # 9. Latency of a 256² conoscopic figure on 2 cores, and the cost of oblique rays (issue 14).
+    lat = rep.get("latency") or {}
+    rows = {n: sc["threads"].get("2") for n, sc in (lat.get("scenes") or {}).items()}
+    rows = {n: r for n, r in rows.items() if r}
+    t = {"id": "latency_preview", "target": f"a {lat.get('size', 256)}² conoscopic preview ≤ {lt.PREVIEW_TARGET_S * 1e3:.0f} ms on 2 cores",
+         "required": lt.PREVIEW_TARGET_S}
+    if rows:
+        worst = max(r["preview"]["wall_s"] for r in rows.values())
+        t.update(value=worst, met=worst <= lt.PREVIEW_TARGET_S,
+                 measured="; ".join(f"{n} {r['preview']['wall_s'] * 1e3:.0f} ms" for n, r in rows.items()))
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
+    t = {"id": "latency_converged", "target": f"the converged {lat.get('size', 256)}² conoscopic figure (mean ΔE00 < 1)"
+         f" ≤ {lt.CONVERGED_TARGET_S:g} s on 2 cores", "required": lt.CONVERGED_TARGET_S}
+    if rows:
+        conv = {n: (r["converged"] or {}).get("wall_s") for n, r in rows.items()}
+        reached = [v for v in conv.values() if v is not None]
+        worst = max(reached) if len(reached) == len(conv) else None
+        t.update(value=worst, met=worst is not None and worst <= lt.CONVERGED_TARGET_S,
+                 measured="; ".join(f"{n} {v * 1e3:.0f} ms" if v is not None else f"{n} not reached" for n, v in conv.items()))
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
+    cost = lat.get("cost") or {}
+    ratio = (cost.get("cost_vs_wedge") or {}).get("fig5_vertical_vs_wedge")
+    t = {"id": "conoscopy_cost", "target": f"a conoscopic λ-sample (Fig. 5) costs ≤ {lt.CONO_TARGET_RATIO:g}× an orthoscopic one (the wedge)",
+         "required": lt.CONO_TARGET_RATIO}
+    if ratio:
+        t.update(value=ratio, met=ratio <= lt.CONO_TARGET_RATIO, measured=f"{ratio:.1f}× (coherent, all λ, 1 thread)")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
     return out
 
 
@@ -780,6 +818,7 @@ DEFINITIONS = {
     "paper_900MB": "read as 900 × 10^6 bytes",
     "startup": su.DEFINITION,
     "biaxial": bx.DEFINITION,
+    "latency": lt.DEFINITION,
 }
 
 
@@ -819,6 +858,22 @@ def run_biaxial(cfg: Config, log: Callable[[str], None] = print) -> dict:
     return out
 
 
+def run_latency(cfg: Config, log: Callable[[str], None] = print) -> dict:
+    """The latency measurement (:func:`bench.latency.measure`) and the cost of oblique
+    λ-samples (:func:`bench.latency.cost`), with the commit of the core they measure;
+    ``--quick``: small films, short renders."""
+    threads = tuple(sorted({min(2, cores()), 1}, reverse=True))
+    size = 64 if cfg.quick else 256
+    out = lt.measure(size=size, threads=threads, repeats=1 if cfg.quick else lt.REPEATS,
+                     max_spp=4 if cfg.quick else 64, log=log)
+    out["cost"] = lt.cost(threads=tuple(sorted(threads)), rounds=1 if cfg.quick else 3,
+                          target_s=0.05 if cfg.quick else 1.0, log=log)
+    out["quick"] = cfg.quick
+    out["git_commit"] = _git("rev-parse", "--short", "HEAD")
+    out["git_core_dirty"] = _dirty("crates")
+    return out
+
+
 def _only(part: str, cfg: Config, out: Path) -> dict:
     """bench.json with one section (``startup`` or ``biaxial``) measured again (the rest
     kept as it was)."""
@@ -830,11 +885,15 @@ def _only(part: str, cfg: Config, out: Path) -> dict:
         log("start-up (fresh processes)")
         rep["startup"] = run_startup(cfg.startup_runs, log)
         rep.setdefault("definitions", {})["startup"] = su.DEFINITION
+    elif part == "latency":
+        log("latency of interactive frames, and the cost of oblique rays")
+        rep["latency"] = run_latency(cfg, log)
+        rep.setdefault("definitions", {})["latency"] = lt.DEFINITION
     else:
         log("biaxial against uniaxial figures (fresh processes, interleaved)")
         rep["biaxial"] = run_biaxial(cfg, log)
         rep.setdefault("definitions", {})["biaxial"] = bx.DEFINITION
-    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part == "biaxial" else "")
+    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part != "startup" else "")
     rep[part]["machine"] = machine_info()
     rep["targets"] = evaluate_targets(rep)
     return rep
@@ -854,8 +913,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="regenerate this Markdown file (default: BENCHMARKS.md for a full run, none for --quick)")
     p.add_argument("--from-json", default=None, help="only regenerate the Markdown from an existing bench.json")
     p.add_argument("--mitsuba-variant", default=None, help="Mitsuba variant (default: best working)")
-    p.add_argument("--only", choices=["startup", "biaxial"], default=None,
-                   help="measure only this part (startup: under a minute; biaxial: about two), replace it in"
+    p.add_argument("--only", choices=["startup", "biaxial", "latency"], default=None,
+                   help="measure only this part (startup: under a minute; biaxial: about two; latency: about"
+                        " three), replace it in"
                         " DIR/bench.json and regenerate the Markdown from that")
     p.add_argument("--startup-runs", type=int, default=7, help="fresh processes per start-up command (default 7)")
     args = p.parse_args(argv)

@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))  # bench/ is a folder of the repository, not of the package
 
-from bench import biaxial, report, run, startup, suite  # noqa: E402
+from bench import biaxial, latency, report, run, startup, suite  # noqa: E402
 from bench.worker import render_once  # noqa: E402
 from thinsection import Scene  # noqa: E402
 
@@ -122,9 +122,12 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     assert rep["mitsuba"] == {"available": False, "reason": "skipped (--no-mitsuba)"}
     ids = [t["id"] for t in rep["targets"]]
     assert ids == ["throughput", "strip_time_to_quality", "fig5_convergence", "coherent_memory", "map_memory",
-                   "scaling", "startup", "biaxial_cost"]
+                   "scaling", "startup", "biaxial_cost", "latency_preview", "latency_converged", "conoscopy_cost"]
     assert rep["targets"][0]["met"] is None  # no Mitsuba, no ratio
-    assert rep["targets"][-2]["met"] is None and "startup" not in rep
+    by_id = {t["id"]: t for t in rep["targets"]}
+    assert by_id["startup"]["met"] is None and "startup" not in rep
+    # Latency is measured only by --only latency.
+    assert all(by_id[i]["met"] is None for i in ("latency_preview", "latency_converged", "conoscopy_cost"))
     # Biaxial against uniaxial: every scene of a pair on the same film, every ratio
     # positive and finite (the values are the benchmark's business, not the test's).
     bx = rep["biaxial"]
@@ -143,7 +146,7 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
         assert all(np.isfinite(p[k]) and p[k] > 0 for k in ("ratio", "ratio_cpu", "ratio_per_round_median"))
         assert p["targeted"] == (p["scene"] == "muscovite_bxa")
         assert (p["met"] is None) != p["targeted"]
-    t = rep["targets"][-1]
+    t = by_id["biaxial_cost"]
     assert t["met"] in (True, False) and np.isfinite(t["value"]) and t["value"] > 0
     assert "biaxial" in rep["definitions"]
     for name in cfg.scenes:
@@ -220,6 +223,29 @@ def test_only_biaxial_replaces_that_section_and_keeps_the_rest(tmp_path, monkeyp
     text = md.read_text()
     assert "## Biaxial against uniaxial figures (issue 12)" in text and "`python -m bench --only biaxial --quick`" in text
     assert full["scenes"]["wedge"]["title"] in text  # the rest of the report is still there
+
+
+def test_only_latency_replaces_that_section_and_keeps_the_rest(tmp_path, monkeypatch):
+    full = json.loads((ROOT / "docs" / "bench" / "bench.json").read_text())
+    full.pop("latency", None)
+    (tmp_path / "bench.json").write_text(json.dumps(full))
+    monkeypatch.setattr(run.Config, "full", classmethod(lambda cls, **kw: run.Config.quick_run(**kw)))
+    monkeypatch.setattr(latency, "SCENES", ("fig5_vertical",))
+    monkeypatch.setattr(latency, "COST_SCENES", ("wedge", "fig5_vertical"))
+    md = tmp_path / "L.md"
+    assert run.main(["--only", "latency", "--out", str(tmp_path), "--markdown", str(md)]) == 0
+    rep = json.loads((tmp_path / "bench.json").read_text())
+    assert rep["scenes"] == full["scenes"] and rep["biaxial"] == full["biaxial"]
+    lat = rep["latency"]
+    assert lat["command"] == "python -m bench --only latency --quick" and lat["size"] == 64
+    row = lat["scenes"]["fig5_vertical"]["threads"]["1"]
+    assert row["preview"]["film"] == [16, 16] and row["preview"]["wall_s"] > 0
+    assert 0 < row["first_full_frame"]["delta_e00"]["mean"] < 100
+    assert lat["cost"]["cost_vs_wedge"]["fig5_vertical_vs_wedge"] > 1  # an oblique trace costs more
+    ids = {t["id"]: t for t in rep["targets"]}
+    assert ids["conoscopy_cost"]["met"] in (True, False) and ids["latency_preview"]["met"] in (True, False)
+    text = md.read_text()
+    assert "## Latency and the cost of oblique rays (issue 14)" in text and "`python -m bench --only latency --quick`" in text
 
 
 def test_startup_commands_are_the_issues():

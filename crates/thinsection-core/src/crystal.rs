@@ -596,7 +596,7 @@ fn fresnel_estimates(e: &Matrix3<f64>, xi: f64) -> Option<[C; 4]> {
             let b = tr_adj - s.dot(&(adj * s));
             let disc = (b * b - 4.0 * a * det).max(0.0);
             let q2 = (b + branch * disc.sqrt()) / (2.0 * a) - xi * xi;
-            if !(q2 > 0.0) {
+            if q2.is_nan() || q2 <= 0.0 {
                 return None;
             }
             q = sign * q2.sqrt();
