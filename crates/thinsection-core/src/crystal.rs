@@ -532,6 +532,9 @@ fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
             ev
         }
     };
+    if ev.iter().all(|z| z.im == 0.0) {
+        return polish_real(p, ev.map(|z| z.re)).map(C::from);
+    }
     let newton = |mut q: C, f: &dyn Fn(C) -> C, df: &dyn Fn(C) -> C| {
         for _ in 0..6 {
             let d = df(q);
@@ -569,6 +572,60 @@ fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
         }
     }
     q
+}
+
+/// The polishing of [`quartic_roots`] (Newton's method, double roots as the simple roots
+/// of p′) in real arithmetic, for four real roots from [`aberth_real`].
+fn polish_real(p: &Poly, ev: [f64; 4]) -> [f64; 4] {
+    let c = p.0;
+    let f = |z: f64| (((c[4] * z + c[3]) * z + c[2]) * z + c[1]) * z + c[0];
+    let df = |z: f64| ((4.0 * c[4] * z + 3.0 * c[3]) * z + 2.0 * c[2]) * z + c[1];
+    let d2f = |z: f64| (12.0 * c[4] * z + 6.0 * c[3]) * z + 2.0 * c[2];
+    let newton = |mut q: f64, f: &dyn Fn(f64) -> f64, df: &dyn Fn(f64) -> f64| {
+        for _ in 0..6 {
+            let d = df(q);
+            if d == 0.0 {
+                break;
+            }
+            let step = f(q) / d;
+            if !step.is_finite() {
+                break;
+            }
+            q -= step;
+            if step * step <= 1e-34 * (1.0 + q * q) {
+                break;
+            }
+        }
+        q
+    };
+    let mut q = ev.map(|z| newton(z, &f, &df));
+    for i in 0..4 {
+        for j in i + 1..4 {
+            if (q[i] - q[j]).abs() <= 1e-6 * (1.0 + q[i].abs()) {
+                let d = newton((q[i] + q[j]) * 0.5, &df, &d2f);
+                q[i] = d;
+                q[j] = d;
+            }
+        }
+    }
+    q
+}
+
+/// [`null_vector`] of a real matrix.
+fn null_vector_real(m: &Matrix3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
+    let rows = [m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose()];
+    let crosses = [rows[0].cross(&rows[1]), rows[1].cross(&rows[2]), rows[2].cross(&rows[0])];
+    let best = crosses.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm() > a.norm() { b } else { a });
+    let scale = m.norm();
+    if best.norm() > 1e-6 * scale * scale {
+        return best / best.norm();
+    }
+    let row = rows.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm() > a.norm() { b } else { a });
+    let mut v = row.cross(k);
+    if v.norm() <= 1e-6 * row.norm() * k.norm() {
+        v = row.cross(&Vector3::y());
+    }
+    v / v.norm()
 }
 
 /// Estimates of the four roots q of det(ε + kkᵀ − |k|²I) = 0, k = (ξ, 0, q), for a
@@ -668,12 +725,24 @@ fn general_modes_both(eps_lab: &Matrix3<f64>, tan: &Tangential, reference: bool)
     };
     // Per root: its field and how far it goes forward (+z): decaying that way if
     // evanescent, else carrying energy that way.
-    let fields: [(C, CVec3, f64); 4] = roots.map(|q| {
-        let k = CVec3::new(C::from(xi), C::from(0.0), q);
-        let best = null_vector(&matrix(q), &k);
-        let h = cross(&k, &best);
-        (q, best, if q.im != 0.0 { q.im } else { poynting_z(&best, &h) })
-    });
+    let fields: [(C, CVec3, f64); 4] = if roots.iter().all(|q| q.im == 0.0) {
+        // Four propagating waves: the same construction in real arithmetic.
+        roots.map(|q| {
+            let k = Vector3::new(xi, 0.0, q.re);
+            let kk = k.x * k.x + k.z * k.z;
+            let m = Matrix3::from_fn(|i, j| e[(i, j)] + k[i] * k[j] - if i == j { kk } else { 0.0 });
+            let best = null_vector_real(&m, &k);
+            let h = k.cross(&best);
+            (q, real(&best), best.x * h.y - best.y * h.x)
+        })
+    } else {
+        roots.map(|q| {
+            let k = CVec3::new(C::from(xi), C::from(0.0), q);
+            let best = null_vector(&matrix(q), &k);
+            let h = cross(&k, &best);
+            (q, best, if q.im != 0.0 { q.im } else { poynting_z(&best, &h) })
+        })
+    };
     let to_lab = |v: CVec3| CVec3::new(v.x * c - v.y * s, v.x * s + v.y * c, v.z);
     let t_lab = tan.t();
     [Propagation::Forward, Propagation::Backward].map(|dir| {
@@ -697,10 +766,18 @@ fn general_modes_both(eps_lab: &Matrix3<f64>, tan: &Tangential, reference: bool)
             let e2 = to_lab(inv * d1);
             return [Mode::new(ModeKind::Fast, &t_lab, q, e1), Mode::new(ModeKind::Slow, &t_lab, q, e2)];
         }
-        [
-            Mode::new(ModeKind::Fast, &t_lab, q0, to_lab(chosen[0].1)),
-            Mode::new(ModeKind::Slow, &t_lab, q1, to_lab(chosen[1].1)),
-        ]
+        let mode = |kind, q: C, e: CVec3| {
+            // A real wave and field (propagating, lossless): the same mode in real
+            // arithmetic, unless its flux vanishes.
+            if q.im == 0.0 && e.iter().all(|z| z.im == 0.0) {
+                let m = Mode::new_real(kind, &Vector3::new(t_lab.x, t_lab.y, q.re), e.map(|z| z.re));
+                if m.e.iter().all(|z| z.re.is_finite()) {
+                    return m;
+                }
+            }
+            Mode::new(kind, &t_lab, q, e)
+        };
+        [mode(ModeKind::Fast, q0, to_lab(chosen[0].1)), mode(ModeKind::Slow, q1, to_lab(chosen[1].1))]
     })
 }
 
