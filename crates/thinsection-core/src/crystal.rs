@@ -615,10 +615,13 @@ fn polish_real(p: &Poly, ev: [f64; 4]) -> [f64; 4] {
 fn null_vector_real(m: &Matrix3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
     let rows = [m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose()];
     let crosses = [rows[0].cross(&rows[1]), rows[1].cross(&rows[2]), rows[2].cross(&rows[0])];
-    let best = crosses.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm() > a.norm() { b } else { a });
-    let scale = m.norm();
-    if best.norm() > 1e-6 * scale * scale {
-        return best / best.norm();
+    // Compared by squared norms (the same order as the norms'; the crosses of a rank-2
+    // matrix's rows are all parallel, so a tie picks the same direction).
+    let best = crosses.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm_squared() > a.norm_squared() { b } else { a });
+    let scale = m.norm_squared();
+    let len = best.norm();
+    if len > 1e-6 * scale {
+        return best / len;
     }
     let row = rows.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm() > a.norm() { b } else { a });
     let mut v = row.cross(k);
@@ -632,8 +635,8 @@ fn null_vector_real(m: &Matrix3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
 /// real symmetric ε (in the plane-of-incidence frame): for a wave normal ŝ the two
 /// indices solve Fresnel's equation (ŝᵀεŝ) n⁴ − (tr adj ε − ŝᵀ (adj ε) ŝ) n² + det ε = 0
 /// (Born & Wolf §15.2, written with the adjugate); each branch and direction takes
-/// q = ±√(n² − ξ²) with ŝ ∥ (ξ, 0, q), two fixed-point steps from n̄² = tr ε / 3. The
-/// error is of order (n_γ − n_α)³, so Aberth's iteration converges in about two sweeps
+/// q = ±√(n² − ξ²) with ŝ ∥ (ξ, 0, q), one fixed-point step from n̄² = tr ε / 3. The
+/// error is of order (n_γ − n_α)², so Aberth's iteration converges in two or three sweeps
 /// instead of a few dozen. Small distinct imaginary parts keep estimates that coincide
 /// (along an optic axis) apart. `None` when a mode would be evanescent: the circle start.
 fn fresnel_estimates(e: &Matrix3<f64>, xi: f64) -> Option<[C; 4]> {
@@ -645,20 +648,21 @@ fn fresnel_estimates(e: &Matrix3<f64>, xi: f64) -> Option<[C; 4]> {
         return None;
     }
     let mut out = [C::new(0.0, 0.0); 4];
-    for (i, (sign, branch)) in [(1.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (-1.0, 1.0)].into_iter().enumerate() {
-        let mut q = sign * start.sqrt();
-        for _ in 0..2 {
-            let s = Vector3::new(xi, 0.0, q) / (xi * xi + q * q).sqrt();
-            let a = s.dot(&(e * s));
-            let b = tr_adj - s.dot(&(adj * s));
-            let disc = (b * b - 4.0 * a * det).max(0.0);
-            let q2 = (b + branch * disc.sqrt()) / (2.0 * a) - xi * xi;
+    // Fresnel's equation for the wave normals (ξ, 0, ±√start)/n̄, forward and backward.
+    for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
+        let q = sign * start.sqrt();
+        let s = Vector3::new(xi, 0.0, q) / (xi * xi + q * q).sqrt();
+        let a = s.dot(&(e * s));
+        let b = tr_adj - s.dot(&(adj * s));
+        let disc = (b * b - 4.0 * a * det).max(0.0).sqrt();
+        for (j, branch) in [-1.0, 1.0].into_iter().enumerate() {
+            let q2 = (b + branch * disc) / (2.0 * a) - xi * xi;
             if q2.is_nan() || q2 <= 0.0 {
                 return None;
             }
-            q = sign * q2.sqrt();
+            let i = 2 * k + j;
+            out[i] = C::new(sign * q2.sqrt(), 1e-5 * (i + 1) as f64);
         }
-        out[i] = C::new(q, 1e-5 * (i + 1) as f64);
     }
     Some(out)
 }
