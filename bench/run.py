@@ -1,6 +1,6 @@
 """The benchmark: thinsection's estimators against the paper's budget and Mitsuba 3.
 
-``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|rocks|slide|viewer]``
+``python -m bench [--quick] [--out DIR] [--no-mitsuba] [--markdown FILE] [--only startup|biaxial|rocks|slide|viewer|latency]``
 (from the repository root; bench/README.md) measures, in one run on one machine:
 
 - per scene (the paper's Fig. 6 wedge and Fig. 5 conoscopic figures, and a
@@ -19,6 +19,9 @@
 - whole slides on Dask: tiles/s with 1 and 2 workers, memory per worker, a
   20 000 × 10 000 slide, the scheduler's overhead (:mod:`.slide`, issue 16; only with
   ``--only slide``);
+- with ``--only latency``: the time to a preview and to a converged 256² conoscopic
+  frame, and the cost of a conoscopic λ-sample against an orthoscopic one
+  (:mod:`.latency`, issue 14);
 
 then writes ``DIR/bench.json`` and regenerates ``BENCHMARKS.md`` (:mod:`.report`).
 Definitions of every number are in the JSON (``definitions``) and in BENCHMARKS.md.
@@ -43,6 +46,7 @@ import numpy as np
 from . import biaxial as bx
 from . import rocks as rk
 from . import slide as sl
+from . import latency as lt
 from . import startup as su
 from . import suite
 from .measure import cores, cpu_model, cpu_snapshot, log_crossing, log_lerp, other_cpu_cores
@@ -776,6 +780,26 @@ def evaluate_targets(rep: dict) -> list[dict]:
                                                if p.get("error")) or "not measured")
     out.append(t)
 
+    # 9. Rocks: a 1024² granite's whole command, and a 10-angle stage series over one image (issue 13).
+    rk_ = rep.get("rocks") or {}
+    t = {"id": "rock_one_image", "target": f"a 1024² orthoscopic granite, whole command ≤ {rk.TARGET_ONE_S:g} s on 2 cores",
+         "required": rk.TARGET_ONE_S}
+    if rk_.get("one_image"):
+        v = rk_["one_image"]["wall_s"]
+        t.update(value=v, met=v <= rk.TARGET_ONE_S, measured=f"{v:.2f} s ({rk_['grains_in_field']} grains)")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only rocks)")
+    out.append(t)
+    t = {"id": "rock_series", "target": f"a 10-angle stage series ≤ {rk.TARGET_SERIES_RATIO:g}× one image",
+         "required": rk.TARGET_SERIES_RATIO}
+    if rk_.get("series_ratio"):
+        v = rk_["series_ratio"]
+        t.update(value=v, met=v <= rk.TARGET_SERIES_RATIO,
+                 measured=f"{v:.2f}× by wall time ({rk_['series_ratio_cpu']:.2f}× per CPU-second)")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only rocks)")
+    out.append(t)
+
     # 9. Whole slides: 2 Dask workers against 1 (issue 16).
     sc = (rep.get("slide") or {}).get("scaling") or {}
     t = {"id": "slide_scaling", "target": f"slide tiles/s: 2 workers ≥ {sl.TARGET_SPEEDUP:g}× 1 worker",
@@ -812,6 +836,40 @@ def evaluate_targets(rep: dict) -> list[dict]:
     else:
         t.update(met=None, measured="not measured")
     out.append(t)
+
+    # 9. Latency of a 256² conoscopic figure on 2 cores, and the cost of oblique rays (issue 14).
+    lat = rep.get("latency") or {}
+    rows = {n: sc["threads"].get("2") for n, sc in (lat.get("scenes") or {}).items()}
+    rows = {n: r for n, r in rows.items() if r}
+    t = {"id": "latency_preview", "target": f"a {lat.get('size', 256)}² conoscopic preview ≤ {lt.PREVIEW_TARGET_S * 1e3:.0f} ms on 2 cores",
+         "required": lt.PREVIEW_TARGET_S}
+    if rows:
+        worst = max(r["preview"]["wall_s"] for r in rows.values())
+        t.update(value=worst, met=worst <= lt.PREVIEW_TARGET_S,
+                 measured="; ".join(f"{n} {r['preview']['wall_s'] * 1e3:.0f} ms" for n, r in rows.items()))
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
+    t = {"id": "latency_converged", "target": f"the converged {lat.get('size', 256)}² conoscopic figure (mean ΔE00 < 1)"
+         f" ≤ {lt.CONVERGED_TARGET_S:g} s on 2 cores", "required": lt.CONVERGED_TARGET_S}
+    if rows:
+        conv = {n: (r["converged"] or {}).get("wall_s") for n, r in rows.items()}
+        reached = [v for v in conv.values() if v is not None]
+        worst = max(reached) if len(reached) == len(conv) else None
+        t.update(value=worst, met=worst is not None and worst <= lt.CONVERGED_TARGET_S,
+                 measured="; ".join(f"{n} {v * 1e3:.0f} ms" if v is not None else f"{n} not reached" for n, v in conv.items()))
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
+    cost = lat.get("cost") or {}
+    ratio = (cost.get("cost_vs_wedge") or {}).get("fig5_vertical_vs_wedge")
+    t = {"id": "conoscopy_cost", "target": f"a conoscopic λ-sample (Fig. 5) costs ≤ {lt.CONO_TARGET_RATIO:g}× an orthoscopic one (the wedge)",
+         "required": lt.CONO_TARGET_RATIO}
+    if ratio:
+        t.update(value=ratio, met=ratio <= lt.CONO_TARGET_RATIO, measured=f"{ratio:.1f}× (coherent, all λ, 1 thread)")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
     return out
 
 
@@ -832,6 +890,7 @@ DEFINITIONS = {
     "biaxial": bx.DEFINITION,
     "rocks": rk.DEFINITION,
     "slide": sl.DEFINITION,
+    "latency": lt.DEFINITION,
 }
 
 
@@ -879,6 +938,22 @@ def run_rocks(cfg: Config, log: Callable[[str], None] = print) -> dict:
     return out
 
 
+def run_latency(cfg: Config, log: Callable[[str], None] = print) -> dict:
+    """The latency measurement (:func:`bench.latency.measure`) and the cost of oblique
+    λ-samples (:func:`bench.latency.cost`), with the commit of the core they measure;
+    ``--quick``: small films, short renders."""
+    threads = tuple(sorted({min(2, cores()), 1}, reverse=True))
+    size = 64 if cfg.quick else 256
+    out = lt.measure(size=size, threads=threads, repeats=1 if cfg.quick else lt.REPEATS,
+                     max_spp=4 if cfg.quick else 64, log=log)
+    out["cost"] = lt.cost(threads=tuple(sorted(threads)), rounds=1 if cfg.quick else 3,
+                          target_s=0.05 if cfg.quick else 1.0, log=log)
+    out["quick"] = cfg.quick
+    out["git_commit"] = _git("rev-parse", "--short", "HEAD")
+    out["git_core_dirty"] = _dirty("crates")
+    return out
+
+
 def _only(part: str, cfg: Config, out: Path) -> dict:
     """bench.json with one section (``startup``, ``biaxial``, ``rocks`` or ``slide``) measured again
     (the rest kept as it was)."""
@@ -912,7 +987,11 @@ def _only(part: str, cfg: Config, out: Path) -> dict:
         rep["viewer"] = vw.measure(steps=10 if cfg.quick else 30, rounds=2 if cfg.quick else 3, log=log)
         rep["viewer"]["git_commit"] = _git("rev-parse", "--short", "HEAD")
         rep.setdefault("definitions", {})["viewer"] = vw.DEFINITION
-    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part in ("biaxial", "slide", "viewer") else "")
+    elif part == "latency":
+        log("latency of interactive frames, and the cost of oblique rays")
+        rep["latency"] = run_latency(cfg, log)
+        rep.setdefault("definitions", {})["latency"] = lt.DEFINITION
+    rep[part]["command"] = f"python -m bench --only {part}" + (" --quick" if cfg.quick and part != "startup" else "")
     rep[part]["machine"] = machine_info()
     rep["targets"] = evaluate_targets(rep)
     return rep
@@ -932,10 +1011,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="regenerate this Markdown file (default: BENCHMARKS.md for a full run, none for --quick)")
     p.add_argument("--from-json", default=None, help="only regenerate the Markdown from an existing bench.json")
     p.add_argument("--mitsuba-variant", default=None, help="Mitsuba variant (default: best working)")
-    p.add_argument("--only", choices=["startup", "biaxial", "rocks", "slide", "viewer"], default=None,
+    p.add_argument("--only", choices=["startup", "biaxial", "rocks", "slide", "viewer", "latency"], default=None,
                    help="measure only this part (startup: under a minute; biaxial: about two; rocks: about"
                         " three; slide: about ten; viewer: the"
-                        " interactive viewer's latency, about two), replace it in"
+                        " interactive viewer's latency, about two; latency: about three), replace it in"
                         " DIR/bench.json and regenerate the Markdown from that")
     p.add_argument("--startup-runs", type=int, default=7, help="fresh processes per start-up command (default 7)")
     args = p.parse_args(argv)

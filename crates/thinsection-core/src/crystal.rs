@@ -269,6 +269,29 @@ impl Medium {
         self.modes_real(tan, dir).unwrap_or_else(|| self.modes_complex(tan, dir))
     }
 
+    /// The forward and the backward modes ([`Medium::modes`] both ways): a biaxial
+    /// medium solves its quartic once for both.
+    pub fn modes_both(&self, tan: &Tangential) -> [[Mode; 2]; 2] {
+        match self {
+            Medium::Biaxial { eps } => general_modes_both(eps, tan, false),
+            _ => [self.modes(tan, Propagation::Forward), self.modes(tan, Propagation::Backward)],
+        }
+    }
+
+    /// [`Medium::modes`] by the general solver alone: for a biaxial medium, the quartic's
+    /// roots from Aberth's circle start, without the Fresnel estimates. For tests that
+    /// check the fast path against it.
+    #[doc(hidden)]
+    pub fn modes_reference(&self, tan: &Tangential, dir: Propagation) -> [Mode; 2] {
+        match self {
+            Medium::Biaxial { eps } => {
+                let [f, b] = general_modes_both(eps, tan, true);
+                if dir == Propagation::Forward { f } else { b }
+            }
+            _ => self.modes(tan, dir),
+        }
+    }
+
     /// Both modes propagating (the case of every ray entering from air): the same
     /// construction as [`Medium::modes_complex`] in real arithmetic. `None` if a mode is
     /// evanescent.
@@ -408,37 +431,114 @@ impl Poly {
     }
 }
 
-/// The four roots of a quartic (leading coefficient ≠ 0) by the Aberth-Ehrlich
-/// iteration (to 1e-12, at most 200 sweeps), polished by Newton's method.
-fn quartic_roots(p: &Poly) -> [C; 4] {
-    let lead = p.0[4];
-    // Cauchy's bound on the roots' moduli; start on a circle inside it, off the axes.
-    let bound = 1.0 + p.0[..4].iter().map(|c| (c / lead).abs()).fold(0.0, f64::max);
-    let mut ev: [C; 4] = std::array::from_fn(|k| C::from_polar(0.5 * bound, 0.4 + k as f64 * std::f64::consts::FRAC_PI_2));
-    for _ in 0..200 {
+/// Where the Aberth-Ehrlich iteration of [`quartic_roots`] starts.
+#[derive(Debug, Clone, Copy)]
+enum RootStart {
+    /// On a circle inside Cauchy's bound, off the axes: finds any roots (the reference).
+    Circle,
+    /// Near the given estimates (see [`fresnel_estimates`]); the circle if they do not
+    /// converge within [`ESTIMATE_SWEEPS`].
+    Near([C; 4]),
+}
+
+/// Sweeps allowed from the estimates before restarting on the circle.
+const ESTIMATE_SWEEPS: usize = 50;
+
+/// Simultaneous Aberth-Ehrlich sweeps from `ev` until every step is below 1e-12 of its
+/// root (true) or `max_sweeps` are done (false).
+fn aberth(p: &Poly, ev: &mut [C; 4], max_sweeps: usize) -> bool {
+    let one = C::new(1.0, 0.0);
+    for _ in 0..max_sweeps {
         let mut worst = 0.0_f64;
         for k in 0..4 {
             let z = ev[k];
             let (f, df) = (p.eval(z), p.deriv(z));
-            if f.norm() == 0.0 {
+            if f.norm_sqr() == 0.0 {
                 continue;
             }
             let ratio = f / df;
-            let repulsion: C = (0..4).filter(|&j| j != k).map(|j| C::new(1.0, 0.0) / (z - ev[j])).sum();
-            let step = ratio / (C::new(1.0, 0.0) - ratio * repulsion);
+            let repulsion: C = (0..4).filter(|&j| j != k).map(|j| one / (z - ev[j])).sum();
+            let step = ratio / (one - ratio * repulsion);
             if step.re.is_finite() && step.im.is_finite() {
                 ev[k] = z - step;
-                worst = worst.max(step.norm() / (1.0 + z.norm()));
+                // |·| as √(|·|²): the same value as `norm` (hypot) to rounding, faster.
+                worst = worst.max(step.norm_sqr().sqrt() / (1.0 + z.norm_sqr().sqrt()));
             }
         }
         if worst < 1e-12 {
-            break;
+            return true;
         }
+    }
+    false
+}
+
+/// [`aberth`] on the real axis, for four real roots: false if it does not converge
+/// within `max_sweeps` (complex roots, which real iterates cannot reach).
+fn aberth_real(p: &Poly, ev: &mut [f64; 4], max_sweeps: usize) -> bool {
+    let c = &p.0;
+    for _ in 0..max_sweeps {
+        let mut worst = 0.0_f64;
+        for k in 0..4 {
+            let z = ev[k];
+            let f = (((c[4] * z + c[3]) * z + c[2]) * z + c[1]) * z + c[0];
+            let df = ((4.0 * c[4] * z + 3.0 * c[3]) * z + 2.0 * c[2]) * z + c[1];
+            if f == 0.0 {
+                continue;
+            }
+            let ratio = f / df;
+            let repulsion: f64 = (0..4).filter(|&j| j != k).map(|j| 1.0 / (z - ev[j])).sum();
+            let step = ratio / (1.0 - ratio * repulsion);
+            if !step.is_finite() {
+                return false;
+            }
+            ev[k] = z - step;
+            worst = worst.max(step.abs() / (1.0 + z.abs()));
+        }
+        if worst < 1e-12 {
+            return true;
+        }
+    }
+    false
+}
+
+/// The four roots of a quartic (leading coefficient ≠ 0) by the Aberth-Ehrlich
+/// iteration (to 1e-12, at most 200 sweeps), polished by Newton's method.
+fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
+    let lead = p.0[4];
+    // Cauchy's bound on the roots' moduli; start on a circle inside it, off the axes.
+    let circle = || {
+        let bound = 1.0 + p.0[..4].iter().map(|c| (c / lead).abs()).fold(0.0, f64::max);
+        std::array::from_fn(|k| C::from_polar(0.5 * bound, 0.4 + k as f64 * std::f64::consts::FRAC_PI_2))
+    };
+    let ev = match start {
+        RootStart::Near(estimates) => {
+            // Real roots (every propagating mode of a lossless medium) from real
+            // estimates: the same iteration in real arithmetic; else the complex one.
+            let mut re = estimates.map(|z| z.re);
+            let mut ev = estimates;
+            if aberth_real(p, &mut re, ESTIMATE_SWEEPS) {
+                re.map(C::from)
+            } else if aberth(p, &mut ev, ESTIMATE_SWEEPS) {
+                ev
+            } else {
+                let mut ev = circle();
+                aberth(p, &mut ev, 200);
+                ev
+            }
+        }
+        RootStart::Circle => {
+            let mut ev = circle();
+            aberth(p, &mut ev, 200);
+            ev
+        }
+    };
+    if ev.iter().all(|z| z.im == 0.0) {
+        return polish_real(p, ev.map(|z| z.re)).map(C::from);
     }
     let newton = |mut q: C, f: &dyn Fn(C) -> C, df: &dyn Fn(C) -> C| {
         for _ in 0..6 {
             let d = df(q);
-            if d.norm() == 0.0 {
+            if d.norm_sqr() == 0.0 {
                 break;
             }
             let step = f(q) / d;
@@ -446,6 +546,10 @@ fn quartic_roots(p: &Poly) -> [C; 4] {
                 break;
             }
             q -= step;
+            // Converged (a further step changes nothing beyond rounding).
+            if step.norm_sqr() <= 1e-34 * (1.0 + q.norm_sqr()) {
+                break;
+            }
         }
         q
     };
@@ -454,7 +558,7 @@ fn quartic_roots(p: &Poly) -> [C; 4] {
     // come out as a complex pair: it is the simple root of p′ there.
     for i in 0..4 {
         for j in i + 1..4 {
-            if (q[i] - q[j]).norm() <= 1e-6 * (1.0 + q[i].norm()) {
+            if (q[i] - q[j]).norm_sqr().sqrt() <= 1e-6 * (1.0 + q[i].norm_sqr().sqrt()) {
                 let d = newton((q[i] + q[j]) * 0.5, &|x| p.deriv(x), &|x| p.deriv2(x));
                 q[i] = d;
                 q[j] = d;
@@ -468,6 +572,99 @@ fn quartic_roots(p: &Poly) -> [C; 4] {
         }
     }
     q
+}
+
+/// The polishing of [`quartic_roots`] (Newton's method, double roots as the simple roots
+/// of p′) in real arithmetic, for four real roots from [`aberth_real`].
+fn polish_real(p: &Poly, ev: [f64; 4]) -> [f64; 4] {
+    let c = p.0;
+    let f = |z: f64| (((c[4] * z + c[3]) * z + c[2]) * z + c[1]) * z + c[0];
+    let df = |z: f64| ((4.0 * c[4] * z + 3.0 * c[3]) * z + 2.0 * c[2]) * z + c[1];
+    let d2f = |z: f64| (12.0 * c[4] * z + 6.0 * c[3]) * z + 2.0 * c[2];
+    let newton = |mut q: f64, f: &dyn Fn(f64) -> f64, df: &dyn Fn(f64) -> f64| {
+        for _ in 0..6 {
+            let d = df(q);
+            if d == 0.0 {
+                break;
+            }
+            let step = f(q) / d;
+            if !step.is_finite() {
+                break;
+            }
+            q -= step;
+            if step * step <= 1e-34 * (1.0 + q * q) {
+                break;
+            }
+        }
+        q
+    };
+    let mut q = ev.map(|z| newton(z, &f, &df));
+    for i in 0..4 {
+        for j in i + 1..4 {
+            if (q[i] - q[j]).abs() <= 1e-6 * (1.0 + q[i].abs()) {
+                let d = newton((q[i] + q[j]) * 0.5, &df, &d2f);
+                q[i] = d;
+                q[j] = d;
+            }
+        }
+    }
+    q
+}
+
+/// [`null_vector`] of a real matrix.
+fn null_vector_real(m: &Matrix3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
+    let rows = [m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose()];
+    let crosses = [rows[0].cross(&rows[1]), rows[1].cross(&rows[2]), rows[2].cross(&rows[0])];
+    // Compared by squared norms (the same order as the norms'; the crosses of a rank-2
+    // matrix's rows are all parallel, so a tie picks the same direction).
+    let best = crosses.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm_squared() > a.norm_squared() { b } else { a });
+    let scale = m.norm_squared();
+    let len = best.norm();
+    if len > 1e-6 * scale {
+        return best / len;
+    }
+    let row = rows.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm() > a.norm() { b } else { a });
+    let mut v = row.cross(k);
+    if v.norm() <= 1e-6 * row.norm() * k.norm() {
+        v = row.cross(&Vector3::y());
+    }
+    v / v.norm()
+}
+
+/// Estimates of the four roots q of det(ε + kkᵀ − |k|²I) = 0, k = (ξ, 0, q), for a
+/// real symmetric ε (in the plane-of-incidence frame): for a wave normal ŝ the two
+/// indices solve Fresnel's equation (ŝᵀεŝ) n⁴ − (tr adj ε − ŝᵀ (adj ε) ŝ) n² + det ε = 0
+/// (Born & Wolf §15.2, written with the adjugate); each branch and direction takes
+/// q = ±√(n² − ξ²) with ŝ ∥ (ξ, 0, q), one fixed-point step from n̄² = tr ε / 3. The
+/// error is of order (n_γ − n_α)², so Aberth's iteration converges in two or three sweeps
+/// instead of a few dozen. Small distinct imaginary parts keep estimates that coincide
+/// (along an optic axis) apart. `None` when a mode would be evanescent: the circle start.
+fn fresnel_estimates(e: &Matrix3<f64>, xi: f64) -> Option<[C; 4]> {
+    let det = e.determinant();
+    let adj = e.try_inverse()? * det;
+    let tr_adj = adj.trace();
+    let start = e.trace() / 3.0 - xi * xi;
+    if !(start > 0.0 && det > 0.0) {
+        return None;
+    }
+    let mut out = [C::new(0.0, 0.0); 4];
+    // Fresnel's equation for the wave normals (ξ, 0, ±√start)/n̄, forward and backward.
+    for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
+        let q = sign * start.sqrt();
+        let s = Vector3::new(xi, 0.0, q) / (xi * xi + q * q).sqrt();
+        let a = s.dot(&(e * s));
+        let b = tr_adj - s.dot(&(adj * s));
+        let disc = (b * b - 4.0 * a * det).max(0.0).sqrt();
+        for (j, branch) in [-1.0, 1.0].into_iter().enumerate() {
+            let q2 = (b + branch * disc) / (2.0 * a) - xi * xi;
+            if q2.is_nan() || q2 <= 0.0 {
+                return None;
+            }
+            let i = 2 * k + j;
+            out[i] = C::new(sign * q2.sqrt(), 1e-5 * (i + 1) as f64);
+        }
+    }
+    Some(out)
 }
 
 /// A unit vector of the null space of the singular 3 × 3 matrix `m` (rank 2: the largest
@@ -490,9 +687,20 @@ fn null_vector(m: &nalgebra::Matrix3<C>, k: &CVec3) -> CVec3 {
 }
 
 /// The eigenmodes of a medium of real symmetric ε for tangential vector `tan` towards
-/// `dir`: [`ModeKind::Fast`], then [`ModeKind::Slow`] (by Re q towards `dir`). Solved in
-/// the frame whose x axis is the plane of incidence, then rotated back.
+/// `dir`: [`ModeKind::Fast`], then [`ModeKind::Slow`] (by Re q towards `dir`).
 fn general_modes(eps_lab: &Matrix3<f64>, tan: &Tangential, dir: Propagation) -> [Mode; 2] {
+    let [f, b] = general_modes_both(eps_lab, tan, false);
+    match dir {
+        Propagation::Forward => f,
+        Propagation::Backward => b,
+    }
+}
+
+/// The forward and the backward eigenmodes of a medium of real symmetric ε (see
+/// [`general_modes`]): the quartic's four roots give both. Solved in the frame whose x
+/// axis is the plane of incidence, then rotated back. `reference`: the roots from the
+/// circle start alone (the solver without [`fresnel_estimates`], for tests).
+fn general_modes_both(eps_lab: &Matrix3<f64>, tan: &Tangential, reference: bool) -> [[Mode; 2]; 2] {
     let (c, s) = tan.azimuth_cos_sin();
     // r: plane-of-incidence frame → lab (about z by the azimuth).
     let r = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
@@ -509,50 +717,72 @@ fn general_modes(eps_lab: &Matrix3<f64>, tan: &Tangential, dir: Propagation) -> 
         .mul(m22.mul(m33).sub(m23.mul(m23)))
         .sub(m12.mul(m12.mul(m33).sub(m23.mul(m13))))
         .add(m13.mul(m12.mul(m23).sub(m22.mul(m13))));
-    let roots = quartic_roots(&det);
-    let sign = dir.sign();
+    let start = match (reference, fresnel_estimates(&e, xi)) {
+        (false, Some(estimates)) => RootStart::Near(estimates),
+        _ => RootStart::Circle,
+    };
+    let roots = quartic_roots(&det, start);
     let matrix = |q: C| {
         let k = CVec3::new(C::from(xi), C::from(0.0), q);
         let kk = k.x * k.x + k.z * k.z;
         nalgebra::Matrix3::<C>::from_fn(|i, j| C::from(e[(i, j)]) + k[i] * k[j] - if i == j { kk } else { C::from(0.0) })
     };
-    // Forward (for `dir`) roots: decaying towards `dir` if evanescent, else energy towards
-    // `dir` (S_z ∝ (εk)_z direction for the field; tested on the mode itself below).
-    let mut candidates: Vec<(C, CVec3, f64)> = roots
-        .iter()
-        .map(|&q| {
+    // Per root: its field and how far it goes forward (+z): decaying that way if
+    // evanescent, else carrying energy that way.
+    let fields: [(C, CVec3, f64); 4] = if roots.iter().all(|q| q.im == 0.0) {
+        // Four propagating waves: the same construction in real arithmetic.
+        roots.map(|q| {
+            let k = Vector3::new(xi, 0.0, q.re);
+            let kk = k.x * k.x + k.z * k.z;
+            let m = Matrix3::from_fn(|i, j| e[(i, j)] + k[i] * k[j] - if i == j { kk } else { 0.0 });
+            let best = null_vector_real(&m, &k);
+            let h = k.cross(&best);
+            (q, real(&best), best.x * h.y - best.y * h.x)
+        })
+    } else {
+        roots.map(|q| {
             let k = CVec3::new(C::from(xi), C::from(0.0), q);
             let best = null_vector(&matrix(q), &k);
             let h = cross(&k, &best);
-            // Towards `dir`: decaying that way if evanescent, else carrying energy that way.
-            let towards = if q.im != 0.0 { q.im } else { poynting_z(&best, &h) } * sign;
-            (q, best, towards)
+            (q, best, if q.im != 0.0 { q.im } else { poynting_z(&best, &h) })
         })
-        .collect();
-    // The two roots towards `dir` (by sign; by how far, should rounding blur a sign).
-    candidates.sort_by(|a, b| (b.2 > 0.0).cmp(&(a.2 > 0.0)).then(b.2.partial_cmp(&a.2).unwrap_or(std::cmp::Ordering::Equal)));
-    let mut chosen: Vec<(C, CVec3)> = candidates.iter().take(2).map(|(q, e, _)| (*q, *e)).collect();
-    chosen.sort_by(|a, b| (a.0.re * sign).partial_cmp(&(b.0.re * sign)).unwrap_or(std::cmp::Ordering::Equal));
-    let (q0, q1) = (chosen[0].0, chosen[1].0);
-    let degenerate = (q0 - q1).norm() <= 1e-7 * (1.0 + q0.norm());
+    };
     let to_lab = |v: CVec3| CVec3::new(v.x * c - v.y * s, v.x * s + v.y * c, v.z);
     let t_lab = tan.t();
-    if degenerate {
-        // Along an optic axis: any D ⟂ k; take D = ŝ and k × ŝ, E = ε⁻¹ D.
-        let q = (q0 + q1) * 0.5;
-        let k = CVec3::new(C::from(xi), C::from(0.0), q);
-        let inv = e.try_inverse().unwrap_or_else(Matrix3::identity).map(C::from);
-        let s_loc = CVec3::new(C::from(0.0), C::from(1.0), C::from(0.0));
-        let d1 = s_loc;
-        let d2 = cross(&k, &s_loc);
-        let e1 = to_lab(inv * d2);
-        let e2 = to_lab(inv * d1);
-        return [Mode::new(ModeKind::Fast, &t_lab, q, e1), Mode::new(ModeKind::Slow, &t_lab, q, e2)];
-    }
-    [
-        Mode::new(ModeKind::Fast, &t_lab, q0, to_lab(chosen[0].1)),
-        Mode::new(ModeKind::Slow, &t_lab, q1, to_lab(chosen[1].1)),
-    ]
+    [Propagation::Forward, Propagation::Backward].map(|dir| {
+        let sign = dir.sign();
+        let mut candidates = fields.map(|(q, e, f)| (q, e, f * sign));
+        // The two roots towards `dir` (by sign; by how far, should rounding blur a sign).
+        candidates.sort_by(|a, b| (b.2 > 0.0).cmp(&(a.2 > 0.0)).then(b.2.partial_cmp(&a.2).unwrap_or(std::cmp::Ordering::Equal)));
+        let mut chosen = [(candidates[0].0, candidates[0].1), (candidates[1].0, candidates[1].1)];
+        chosen.sort_by(|a, b| (a.0.re * sign).partial_cmp(&(b.0.re * sign)).unwrap_or(std::cmp::Ordering::Equal));
+        let (q0, q1) = (chosen[0].0, chosen[1].0);
+        let degenerate = (q0 - q1).norm() <= 1e-7 * (1.0 + q0.norm());
+        if degenerate {
+            // Along an optic axis: any D ⟂ k; take D = ŝ and k × ŝ, E = ε⁻¹ D.
+            let q = (q0 + q1) * 0.5;
+            let k = CVec3::new(C::from(xi), C::from(0.0), q);
+            let inv = e.try_inverse().unwrap_or_else(Matrix3::identity).map(C::from);
+            let s_loc = CVec3::new(C::from(0.0), C::from(1.0), C::from(0.0));
+            let d1 = s_loc;
+            let d2 = cross(&k, &s_loc);
+            let e1 = to_lab(inv * d2);
+            let e2 = to_lab(inv * d1);
+            return [Mode::new(ModeKind::Fast, &t_lab, q, e1), Mode::new(ModeKind::Slow, &t_lab, q, e2)];
+        }
+        let mode = |kind, q: C, e: CVec3| {
+            // A real wave and field (propagating, lossless): the same mode in real
+            // arithmetic, unless its flux vanishes.
+            if q.im == 0.0 && e.iter().all(|z| z.im == 0.0) {
+                let m = Mode::new_real(kind, &Vector3::new(t_lab.x, t_lab.y, q.re), e.map(|z| z.re));
+                if m.e.iter().all(|z| z.re.is_finite()) {
+                    return m;
+                }
+            }
+            Mode::new(kind, &t_lab, q, e)
+        };
+        [mode(ModeKind::Fast, q0, to_lab(chosen[0].1)), mode(ModeKind::Slow, q1, to_lab(chosen[1].1))]
+    })
 }
 
 fn check_index(name: &str, n: f64) -> Result<()> {
