@@ -122,14 +122,13 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     assert rep["mitsuba"] == {"available": False, "reason": "skipped (--no-mitsuba)"}
     ids = [t["id"] for t in rep["targets"]]
     assert ids == ["throughput", "strip_time_to_quality", "fig5_convergence", "coherent_memory", "map_memory",
-                   "scaling", "startup", "biaxial_cost", "rock_one_image", "rock_series", "slide_scaling", "viewer_drag", "viewer_conoscopic",
-                   "latency_preview", "latency_converged", "conoscopy_cost"]
+                   "scaling", "startup", "biaxial_cost", "rock_one_image", "rock_series", "slide_scaling",
+                   "viewer_drag", "viewer_conoscopic", "latency_preview", "latency_converged", "conoscopy_cost"]
     by_id = {t["id"]: t for t in rep["targets"]}
     assert by_id["throughput"]["met"] is None  # no Mitsuba, no ratio
     assert by_id["startup"]["met"] is None and "startup" not in rep
     assert by_id["slide_scaling"]["met"] is None and "slide" not in rep  # only with --only slide
-    assert by_id["viewer_drag"]["met"] is None and by_id["viewer_conoscopic",
-                   "latency_preview", "latency_converged", "conoscopy_cost"]["met"] is None and "viewer" not in rep
+    assert by_id["viewer_drag"]["met"] is None and by_id["viewer_conoscopic"]["met"] is None and "viewer" not in rep
     assert by_id["rock_series"]["met"] is None and "rocks" not in rep  # Config() measures no rocks (rocks_rounds = 0)
     # Latency is measured only by --only latency.
     assert all(by_id[i]["met"] is None for i in ("latency_preview", "latency_converged", "conoscopy_cost"))
@@ -170,7 +169,7 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     text = json.dumps(rep, default=run._json_default)  # serialisable
     assert "NaN" not in text
     md = report.markdown(rep)
-    assert "## Targets (issues 6, 9, 12 and 15)" in md and "Mitsuba 3 was not measured" in md
+    assert "## Targets (issues 6, 9, 12, 13, 14, 15 and 16)" in md and "Mitsuba 3 was not measured" in md
     assert "## Biaxial against uniaxial figures (issue 12)" in md and "`muscovite_bxa`" in md
     assert rep["machine"]["cpu_model"] in md
 
