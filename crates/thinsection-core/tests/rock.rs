@@ -17,11 +17,11 @@ use thinsection_core::scene::{LayerSpec, RockGrains, Scene, SceneSpec, Shape};
 use thinsection_core::spectrum::WavelengthGrid;
 
 fn modes(list: &[(&str, f64)]) -> Vec<MineralMode> {
-    list.iter().map(|&(name, mode)| MineralMode { name: name.into(), mode, twin: None }).collect()
+    list.iter().map(|&(name, mode)| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0 }).collect()
 }
 
 fn params(minerals: Vec<MineralMode>, grain_size_um: f64, seed: u64) -> RockParams {
-    RockParams { minerals, grain_size_um, size_sigma: 0.4, seed, texture: Texture::Uniform, twin_spacing_um: 10.0, twin_fraction: 1.0, pixel_um: None }
+    RockParams { minerals, grain_size_um, size_sigma: 0.4, seed, texture: Texture::Uniform, twin_spacing_um: 10.0, twin_fraction: 1.0, pixel_um: None, lineation_deg: None }
 }
 
 fn granite() -> Vec<MineralMode> {
@@ -35,22 +35,119 @@ fn parents(grains: &[Grain]) -> impl Iterator<Item = &Grain> {
     grains.iter().enumerate().filter(|(i, g)| g.parent as usize == *i).map(|(_, g)| g)
 }
 
+/// A basalt: labradorite laths (aspect 6, albite-twinned, lamellae 20 µm), augite and
+/// olivine between.
+fn basalt(grain_size_um: f64, seed: u64) -> RockParams {
+    let mut m = modes(&[("labradorite", 0.55), ("augite", 0.30), ("olivine", 0.15)]);
+    m[0].aspect = 6.0;
+    m[0].twin = Some(TwinLaw::Albite);
+    RockParams { twin_spacing_um: 20.0, ..params(m, grain_size_um, seed) }
+}
+
 #[test]
-fn granite_modes_come_within_3_percent_by_area() {
-    for seed in [1, 2, 3] {
-        let p = params(granite(), 100.0, seed);
-        let (labels, grains) = generate(&p, &FILM, "rock").unwrap();
-        let n = parents(&grains).count();
-        assert!(n > 1000, "{n} grains");
-        let mut area = vec![0u64; p.minerals.len()];
-        for &id in &labels.ids {
-            let m = &grains[id as usize].mineral;
-            area[p.minerals.iter().position(|x| &x.name == m).unwrap()] += 1;
+fn granite_and_lath_basalt_modes_come_within_3_percent_by_area() {
+    for rock in ["granite", "basalt"] {
+        for seed in [1, 2, 3] {
+            let p = if rock == "granite" { params(granite(), 100.0, seed) } else { basalt(100.0, seed) };
+            let (labels, grains) = generate(&p, &FILM, "rock").unwrap();
+            let n = parents(&grains).count();
+            assert!(n > 1000, "{rock}: {n} grains");
+            let mut area = vec![0u64; p.minerals.len()];
+            for &id in &labels.ids {
+                let m = &grains[id as usize].mineral;
+                area[p.minerals.iter().position(|x| &x.name == m).unwrap()] += 1;
+            }
+            let total = labels.ids.len() as f64;
+            for (m, a) in p.minerals.iter().zip(&area) {
+                let f = *a as f64 / total;
+                assert!((f - m.mode).abs() <= 0.03, "{rock} seed {seed}: {} {f:.4} for {}", m.name, m.mode);
+            }
         }
-        let total = labels.ids.len() as f64;
-        for (m, a) in p.minerals.iter().zip(&area) {
-            let f = *a as f64 / total;
-            assert!((f - m.mode).abs() <= 0.03, "seed {seed}: {} {f:.4} for {}", m.name, m.mode);
+    }
+}
+
+/// Per parent grain (twin members joined to it): pixel count, and the elongation
+/// √(λ₁/λ₂) and long-axis azimuth (degrees in [0, 180), from x towards y) of the second
+/// moments of its pixel centres. A w × l rectangle has λ = l²/12, w²/12: elongation l/w.
+fn shapes(labels: &Labels, grains: &[Grain]) -> Vec<(u64, f64, f64)> {
+    let mut m = vec![[0.0f64; 6]; grains.len()]; // n, Σx, Σy, Σxx, Σyy, Σxy
+    let w = labels.width as usize;
+    for (i, &id) in labels.ids.iter().enumerate() {
+        let (x, y) = ((i % w) as f64, -((i / w) as f64));
+        let s = &mut m[grains[id as usize].parent as usize];
+        for (k, v) in [1.0, x, y, x * x, y * y, x * y].into_iter().enumerate() {
+            s[k] += v;
+        }
+    }
+    m.iter()
+        .map(|s| {
+            let n = s[0].max(1.0);
+            let (mx, my) = (s[1] / n, s[2] / n);
+            let (sxx, syy, sxy) = (s[3] / n - mx * mx, s[4] / n - my * my, s[5] / n - mx * my);
+            let (mean, dev) = (0.5 * (sxx + syy), (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt());
+            let e = ((mean + dev) / (mean - dev).max(1e-12)).sqrt();
+            let azimuth = (0.5 * (2.0 * sxy).atan2(sxx - syy)).to_degrees().rem_euclid(180.0);
+            (s[0] as u64, e, azimuth)
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Laths' pixel sets are as elongated as asked (median over the laths that show at least
+/// 80 % of their rectangle: the others are cut by earlier laths), equant grains are not
+/// (Laguerre cells of Poisson seeds and equal targets: median 1.7 here); the
+/// laths' long axes are uniform in the section plane (doubled-angle mean resultant), or
+/// along `lineation_deg`, and a feldspar lath's a axis lies along its length.
+#[test]
+fn laths_are_as_elongated_as_asked_and_lie_as_asked() {
+    use thinsection_core::rock::twins::feldspar_a;
+    let a_crystal = feldspar_a("labradorite").unwrap();
+    for (aspect, lineation) in [(5.0, None), (5.0, Some(30.0)), (1.0, None)] {
+        let mut minerals = modes(&[("labradorite", 0.2), ("augite", 0.8)]);
+        minerals[0].aspect = aspect;
+        let mut p = params(minerals, 100.0, 4);
+        p.size_sigma = 0.0;
+        p.lineation_deg = lineation;
+        let (labels, grains) = generate(&p, &FILM, "rock").unwrap();
+        let sh = shapes(&labels, &grains);
+        // Full rectangle: (π/4) D² in pixels.
+        let full = std::f64::consts::FRAC_PI_4 * (100.0 / labels.pixel_um).powi(2);
+        let laths: Vec<usize> = (0..grains.len()).filter(|&i| grains[i].parent as usize == i && grains[i].mineral == "labradorite").collect();
+        let whole: Vec<usize> = laths.iter().copied().filter(|&i| sh[i].0 as f64 >= 0.8 * full).collect();
+        let e = median(whole.iter().map(|&i| sh[i].1).collect());
+        println!("aspect {aspect}, lineation {lineation:?}: {} grains, {} whole, median elongation {e:.3}", laths.len(), whole.len());
+        assert!(whole.len() > 50);
+        if aspect == 1.0 {
+            assert!(e < 2.0, "equant: median elongation {e:.3}");
+            continue;
+        }
+        // Pixelisation of a 22 px wide lath: a few %; truncated ones pull the median down.
+        assert!((e / aspect - 1.0).abs() < 0.1, "laths: median elongation {e:.3} for {aspect}");
+        // Crystal a along the length: horizontal, at the shape's azimuth.
+        let mut off = Vec::new();
+        for &i in &whole {
+            let a = bunge(grains[i].euler_deg).transpose() * a_crystal;
+            assert!(a.z.abs() < 1e-9, "a axis out of the section plane: {a:?}");
+            let az = a.y.atan2(a.x).to_degrees().rem_euclid(180.0);
+            let d = (az - sh[i].2 + 90.0).rem_euclid(180.0) - 90.0;
+            off.push(d.abs());
+        }
+        let off = median(off);
+        assert!(off < 2.0, "a axis {off:.2}° from the lath's length (median)");
+        let n = laths.len() as f64;
+        let (c, s) = laths.iter().map(|&i| (2.0 * sh[i].2.to_radians()).sin_cos()).fold((0.0, 0.0), |(c, s), (si, co)| (c + co, s + si));
+        let resultant = (c * c + s * s).sqrt() / n;
+        match lineation {
+            // Uniform: n R² is exponential with mean 1; P(√n R > 3) = e⁻⁹.
+            None => assert!(resultant * n.sqrt() < 3.0, "doubled-angle resultant {resultant:.3} of {n} laths"),
+            Some(l) => {
+                let mean = 0.5 * s.atan2(c).to_degrees();
+                assert!(resultant > 0.9 && (mean - l).abs() < 1.0, "laths at {mean:.2}° (resultant {resultant:.3}) for {l}°");
+            }
         }
     }
 }
@@ -103,6 +200,9 @@ fn the_same_seed_gives_the_same_map_on_1_and_2_threads() {
     assert_eq!(a.0, b.0);
     assert_eq!(a.1, b.1);
     assert_ne!(generate(&RockParams { seed: 10, ..p.clone() }, &FILM, "rock").unwrap().0, a.0);
+    let p = basalt(80.0, 9);
+    let on = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| generate(&p, &FILM, "rock").unwrap());
+    assert_eq!(on(1), on(2));
 }
 
 /// The equivalent-circle diameters of the grains that do not touch the map's edge:
@@ -299,6 +399,14 @@ fn bad_rocks_get_one_line_errors_that_name_the_key() {
         ("[rock]\nminerals = { quartz = 1 }\n[specimen]\nmineral = 'calcite'", "rock", "not both"),
         ("[rock]\nminerals = { quartz = 1 }\nsize_sigma = 2", "rock.size_sigma = 2", "≤ 1"),
         ("[rock]\nminerals = { rutile = 1 }", "rock.minerals.rutile", "valid only for"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = { labradorite = 0.5 }", "rock.aspect.labradorite = 0.5", "in [1, 50]"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = { labradorite = nan }", "rock.aspect.labradorite = nan", "in [1, 50]"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = { labradorite = 'long' }", "rock.aspect.labradorite = 'long'", "in [1, 50]"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = { quartz = 3 }", "rock.aspect.quartz = 3", "not one of rock.minerals"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = 4", "rock.aspect = 4", "a table of minerals"),
+        ("[rock]\nminerals = { labradorite = 0.95, augite = 0.05 }\naspect = { labradorite = 4 }", "rock.aspect = 0.95", "at most 0.9"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = { labradorite = 40 }\ngrain_size_um = 10", "rock.aspect.labradorite = 40", "narrower than 2 map pixels"),
+        ("[rock]\nminerals = { labradorite = 0.5, augite = 0.5 }\naspect = { labradorite = 4 }\nlineation_deg = nan", "rock.lineation_deg = nan", "finite"),
         ("[rock]\nminerals = { quartz = 1 }\ngrainsize_um = 3", "rock.grainsize_um: unknown key", "did you mean 'grain_size_um'"),
         ("[rock]\nminerals = { quartz = 1 }\nconoscopic_point_um = [10, 0]", "rock.conoscopic_point_um = [10.0, 0.0]", "only in conoscopy"),
         ("[microscope]\nmode = 'conoscopic'\n[rock]\nminerals = { quartz = 1 }\nconoscopic_point_um = [10, 1e6]", "rock.conoscopic_point_um", "in the field of view"),
@@ -411,10 +519,11 @@ fn albite_twin_lamellae_extinguish_symmetrically_about_the_composition_plane() {
 /// The rock does not depend on the order in which its minerals are listed.
 #[test]
 fn the_order_of_the_minerals_does_not_change_the_rock() {
-    let a = params(granite(), 150.0, 5);
-    let mut b = a.clone();
-    b.minerals.reverse();
-    assert_eq!(generate(&a, &FILM, "rock").unwrap(), generate(&b, &FILM, "rock").unwrap());
+    for a in [params(granite(), 150.0, 5), basalt(150.0, 5)] {
+        let mut b = a.clone();
+        b.minerals.reverse();
+        assert_eq!(generate(&a, &FILM, "rock").unwrap(), generate(&b, &FILM, "rock").unwrap());
+    }
 }
 
 /// The normal-incidence grain path (each grain's Jones matrices traced once with the

@@ -13,11 +13,22 @@
 //!    wᵢ += η·(Aᵢ − aᵢ)/(π/2) on a coarse raster, as for a round cell dA/dw ≈ π/2; cf.
 //!    Bourne et al., Phil. Mag. 100, 2677 (2020), who solve the same problem by Newton's
 //!    method), then the map is labelled at its own resolution with those weights.
-//! 4. **Minerals**: grains in decreasing area, each given a mineral drawn with
+//! 3b. **Laths** (minerals with `aspect` > 1): rectangles of length/width = aspect, areas
+//!    from the same log-normal, centres uniform, long axes uniform in the section plane
+//!    (or all along `lineation_deg`), placed one after another on top of the cells; a
+//!    pixel already in a lath stays in it (the earlier lath crosses the later one, as
+//!    laths impinge in an intergranular basalt). Each lath takes the lath mineral drawn
+//!    ∝ its remaining deficit of area, and laths are added until every lath mineral's
+//!    deficit is below half the mean visible area of a new lath. The cells fill between
+//!    them (a cell larger than the laths encloses several: an ophitic texture).
+//! 4. **Minerals**: cells in decreasing visible area, each given a mineral drawn with
 //!    probability ∝ its remaining deficit of area among those whose deficit is at least
 //!    half the grain (else the one with the largest deficit): the area fractions come
 //!    within about one small grain's area of the modes.
-//! 5. **Orientations**: uniform on SO(3), or a fibre texture: a crystal direction (c by
+//! 5. **Orientations**: a lath's elongation axis (direct a for a feldspar with a cell in
+//!    [`super::twins`], c otherwise) lies along its length, with a uniform spin about
+//!    it (so albite lamellae, whose (010) contains a, run along the lath). Cells: uniform
+//!    on SO(3), or a fibre texture: a crystal direction (c by
 //!    default) drawn from a von Mises-Fisher distribution about a specimen direction,
 //!    density ∝ exp(κ cos θ), with a uniform spin about it.
 //! 6. **Twins** ([`super::twins`]): grains of a twinned mineral (a fraction of them) get a
@@ -39,8 +50,14 @@ use serde::{Deserialize, Serialize};
 pub const MAX_SIZE_SIGMA: f64 = 1.0;
 /// Largest fibre concentration κ.
 pub const MAX_KAPPA: f64 = 1e4;
-/// Smallest grain size and twin spacing, in map pixels.
+/// Smallest grain size, lath width and twin spacing, in map pixels.
 pub const MIN_FEATURE_PX: f64 = 2.0;
+/// Largest lath aspect (length / width).
+pub const MAX_ASPECT: f64 = 50.0;
+/// Largest total mode of the lath minerals: laths placed at random cover a fraction f of
+/// the map with −ln(1 − f) × (map area / lath area) of them, and the equant minerals fill
+/// the rest.
+pub const MAX_LATH_MODE: f64 = 0.9;
 
 /// One mineral of a generated rock.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,6 +68,23 @@ pub struct MineralMode {
     pub mode: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub twin: Option<TwinLaw>,
+    /// Length / width of its grains: 1 equant (Laguerre cells), > 1 laths (rectangles).
+    #[serde(default = "equant", skip_serializing_if = "is_equant")]
+    pub aspect: f64,
+}
+
+fn equant() -> f64 {
+    1.0
+}
+
+fn is_equant(a: &f64) -> bool {
+    *a == 1.0
+}
+
+impl MineralMode {
+    fn is_lath(&self) -> bool {
+        self.aspect > 1.0
+    }
 }
 
 /// Preferred orientation.
@@ -82,6 +116,9 @@ pub struct RockParams {
     /// Map pixel, µm; `None`: the film's pixel.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pixel_um: Option<f64>,
+    /// Azimuth of every lath's length, degrees from x towards y; `None`: uniform.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lineation_deg: Option<f64>,
 }
 
 /// Stream purposes of the generator's random numbers.
@@ -89,6 +126,7 @@ const SEEDS: u64 = 0x726f_636b_5365; // "rockSe"
 const MINERALS: u64 = 0x726f_636b_4d69;
 const TEXTURE: u64 = 0x726f_636b_5465;
 const TWINS: u64 = 0x726f_636b_5477;
+const LATHS: u64 = 0x726f_636b_4c61;
 
 /// Coarse-raster pixels per mean grain while the weights are fitted.
 const FIT_PIXELS_PER_GRAIN: f64 = 100.0;
@@ -134,6 +172,12 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
             return Err(Error::param(format!("{}[{i}].mode", k("minerals")), m.mode, "a mode must be a positive fraction of the area"));
         }
         sum += m.mode;
+        if !(m.aspect.is_finite() && (1.0..=MAX_ASPECT).contains(&m.aspect)) {
+            return Err(Error::param(format!("{}.{}", k("aspect"), m.name), m.aspect, format!("a grain's length / width must be in [1, {MAX_ASPECT}] (1: equant)")));
+        }
+        if m.is_lath() && !(p.grain_size_um * (std::f64::consts::FRAC_PI_4 / m.aspect).sqrt() >= MIN_FEATURE_PX * pixel_um) {
+            return Err(Error::param(format!("{}.{}", k("aspect"), m.name), m.aspect, format!("laths of grain_size_um = {} would be narrower than {MIN_FEATURE_PX} map pixels ({} µm)", p.grain_size_um, MIN_FEATURE_PX * pixel_um)));
+        }
         if let Some(law) = m.twin {
             law.geometry(&m.name, &format!("{}[{i}].twin", k("minerals")))?;
         }
@@ -141,13 +185,22 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
     if (sum - 1.0).abs() > 1e-9 {
         return Err(Error::param(k("minerals"), sum, "the modes must add up to 1"));
     }
+    let lath_mode: f64 = p.minerals.iter().filter(|m| m.is_lath()).map(|m| m.mode).sum();
+    if lath_mode > MAX_LATH_MODE {
+        return Err(Error::param(k("aspect"), lath_mode, format!("the lath minerals (aspect > 1) have modes adding up to this: at most {MAX_LATH_MODE}, equant minerals filling the rest")));
+    }
+    if let Some(a) = p.lineation_deg {
+        if !a.is_finite() {
+            return Err(Error::param(k("lineation_deg"), a, "must be a finite angle in degrees"));
+        }
+    }
     if !(p.size_sigma.is_finite() && (0.0..=MAX_SIZE_SIGMA).contains(&p.size_sigma)) {
         return Err(Error::param(k("size_sigma"), p.size_sigma, format!("must be in [0, {MAX_SIZE_SIGMA}]")));
     }
     if !(p.grain_size_um.is_finite() && p.grain_size_um >= MIN_FEATURE_PX * pixel_um) {
         return Err(Error::param(k("grain_size_um"), p.grain_size_um, format!("grains must span at least {MIN_FEATURE_PX} map pixels ({} µm)", MIN_FEATURE_PX * pixel_um)));
     }
-    let expected = expected_grains(p, side, pixel_um);
+    let expected = expected_grains(p, side, pixel_um) * (1.0 - (1.0 - lath_mode).ln());
     if expected > (MAX_GRAINS / 2) as f64 {
         return Err(Error::param(k("grain_size_um"), p.grain_size_um, format!("gives ≈ {expected:.0} grains on the map, at most {}", MAX_GRAINS / 2)));
     }
@@ -207,7 +260,8 @@ pub fn generate_shared(p: &RockParams, film: &Film, key: &str) -> Result<std::sy
 }
 
 /// Generates the rock of `p` for `film`: its label raster and grain table (parents
-/// first, in seed order, then twin members). `key` names the parameters in messages.
+/// first: the cells in seed order, then the laths in the order placed; then twin
+/// members). `key` names the parameters in messages.
 /// The order in which the minerals are listed does not matter (they are taken by name).
 pub fn generate(p: &RockParams, film: &Film, key: &str) -> Result<(Labels, Vec<Grain>)> {
     let mut sorted = p.clone();
@@ -235,30 +289,38 @@ pub fn generate(p: &RockParams, film: &Film, key: &str) -> Result<(Labels, Vec<G
     let weights = fit_weights(&seeds, &targets, l, fit_side);
     let diagram = Diagram::new(&seeds, &weights, l);
     let mut ids = diagram.label(side);
-    let mut area = vec![0u64; n];
+
+    // 3b. Laths on top of the cells: grains n.., after the cells.
+    let laths = place_laths(p, &mut ids, side, pixel_um, n);
+    let parents = n + laths.len();
+    let mut area = vec![0u64; parents];
     for &id in &ids {
         area[id as usize] += 1;
     }
 
-    // 4. Minerals by area.
-    let minerals = assign_minerals(p, &area, p.seed);
+    // 4. The cells' minerals by visible area (the equant minerals only).
+    let targets: Vec<f64> = p.minerals.iter().map(|m| if m.is_lath() { f64::NEG_INFINITY } else { m.mode * ids.len() as f64 }).collect();
+    let mut minerals = assign_minerals(targets, &area[..n], p.seed);
+    minerals.extend(laths.iter().map(|t| t.mineral));
 
     // 5. Orientations.
-    let euler: Vec<[f64; 3]> = match p.texture {
+    let mut euler: Vec<[f64; 3]> = match p.texture {
         Texture::Uniform => uniform_orientations(p.seed, n),
         Texture::Fibre { axis, crystal_axis, kappa } => {
             let mut r = rng(p.seed, 0, TEXTURE);
             (0..n).map(|_| fibre_orientation(&mut r, &Vector3::from(axis).normalize(), &Vector3::from(crystal_axis).normalize(), kappa)).collect()
         }
     };
-    let mut grains: Vec<Grain> = (0..n)
+    euler.extend(laths.iter().map(|t| t.euler_deg));
+    let mut grains: Vec<Grain> = (0..parents)
         .map(|i| Grain { mineral: p.minerals[minerals[i]].name.clone(), euler_deg: euler[i], parent: i as u32, twin: None })
         .collect();
+    let origins: Vec<[f64; 2]> = seeds.iter().copied().chain(laths.iter().map(|t| t.centre)).collect();
 
     // 6. Twins.
-    let mut twins: Vec<Option<Twin>> = vec![None; n];
+    let mut twins: Vec<Option<Twin>> = vec![None; parents];
     let mut r = rng(p.seed, 0, TWINS);
-    for i in 0..n {
+    for i in 0..parents {
         let Some(law) = p.minerals[minerals[i]].twin else { continue };
         let (xi, phase) = (uniform(&mut r), uniform(&mut r));
         if xi >= p.twin_fraction || area[i] == 0 {
@@ -267,7 +329,7 @@ pub fn generate(p: &RockParams, film: &Film, key: &str) -> Result<(Labels, Vec<G
         let geo = law.geometry(&grains[i].mineral, key)?;
         let member = grains.len() as u32;
         grains.push(Grain { mineral: grains[i].mineral.clone(), euler_deg: twin_orientation(grains[i].euler_deg, &geo.axis), parent: i as u32, twin: Some(law) });
-        twins[i] = Some(Twin::new(&geo, grains[i].euler_deg, seeds[i], phase * p.twin_spacing_um, p.twin_spacing_um, member));
+        twins[i] = Some(Twin::new(&geo, grains[i].euler_deg, origins[i], phase * p.twin_spacing_um, p.twin_spacing_um, member));
     }
     if twins.iter().any(Option::is_some) {
         let h = pixel_um;
@@ -284,6 +346,94 @@ pub fn generate(p: &RockParams, film: &Film, key: &str) -> Result<(Labels, Vec<G
         });
     }
     Ok((Labels { width: side, height: side, pixel_um, ids }, grains))
+}
+
+/// A lath as placed: its centre (µm), mineral (index into the sorted minerals) and
+/// crystal orientation.
+#[derive(Debug, Clone, Copy)]
+struct Lath {
+    centre: [f64; 2],
+    mineral: usize,
+    euler_deg: [f64; 3],
+}
+
+/// Paints the laths of `p`'s lath minerals onto the cell labels `ids` (a `side`² raster
+/// of `h` µm pixels; cells are ids below `first`), lath k taking id `first + k` on the
+/// pixels (centres) of its rectangle that no earlier lath holds (see the module doc).
+/// A lath that shows no pixel is not kept.
+fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize) -> Vec<Lath> {
+    let mut laths = Vec::new();
+    if !p.minerals.iter().any(MineralMode::is_lath) {
+        return laths;
+    }
+    let (n, l) = (side as usize, side as f64 * h);
+    let total = ids.len() as f64;
+    let mut deficit: Vec<f64> = p.minerals.iter().map(|m| if m.is_lath() { m.mode * total } else { 0.0 }).collect();
+    let mean_px = std::f64::consts::FRAC_PI_4 * p.grain_size_um.powi(2) * (2.0 * p.size_sigma * p.size_sigma).exp() / (h * h);
+    // Centres over the map and a margin of half a long lath's length (D = G e^{2σ}).
+    let longest = p.minerals.iter().map(|m| m.aspect).fold(1.0, f64::max);
+    let margin = 0.5 * (longest * std::f64::consts::FRAC_PI_4).sqrt() * p.grain_size_um * (2.0 * p.size_sigma).exp();
+    let span = l + 2.0 * margin;
+    let max_laths = MAX_GRAINS / 2 - first.min(MAX_GRAINS / 2);
+    let max_draws = 64 * max_laths;
+    let elongation: Vec<Vector3<f64>> = p.minerals.iter().map(|m| super::twins::feldspar_a(&m.name).unwrap_or_else(Vector3::z)).collect();
+    let mut covered = 0.0;
+    let mut r = rng(p.seed, 0, LATHS);
+    for _ in 0..max_draws {
+        let threshold = 0.5 * mean_px * (1.0 - covered / total);
+        let open: f64 = deficit.iter().filter(|&&d| d > threshold).sum();
+        if open <= 0.0 || laths.len() >= max_laths {
+            break;
+        }
+        let centre = [(uniform(&mut r) - 0.5) * span, (uniform(&mut r) - 0.5) * span];
+        let d = p.grain_size_um * (p.size_sigma * normal(&mut r)).exp();
+        let azimuth = std::f64::consts::PI * uniform(&mut r);
+        let theta = p.lineation_deg.map_or(azimuth, f64::to_radians);
+        let spin = std::f64::consts::TAU * uniform(&mut r);
+        let xi = uniform(&mut r) * open;
+        let (mut acc, mut m) = (0.0, 0);
+        for (j, &dj) in deficit.iter().enumerate() {
+            if dj > threshold {
+                acc += dj;
+                m = j;
+                if xi < acc {
+                    break;
+                }
+            }
+        }
+        let aspect = p.minerals[m].aspect;
+        let width = (std::f64::consts::FRAC_PI_4 * d * d / aspect).sqrt();
+        let (hl, hw) = (0.5 * aspect * width, 0.5 * width);
+        let (s, c) = theta.sin_cos();
+        let (ex, ey) = (c.abs() * hl + s.abs() * hw, s.abs() * hl + c.abs() * hw);
+        // Pixel (col, row) has its centre at x = (col + ½)h − l/2, y = l/2 − (row + ½)h.
+        let cols = |a: f64, b: f64| (((a + 0.5 * l) / h - 0.5).ceil().max(0.0), ((b + 0.5 * l) / h - 0.5).floor().min(n as f64 - 1.0));
+        let (c0, c1) = cols(centre[0] - ex, centre[0] + ex);
+        let (r0, r1) = cols(-(centre[1] + ey), -(centre[1] - ey));
+        let id = (first + laths.len()) as u32;
+        let mut shown = 0u64;
+        if c0 <= c1 && r0 <= r1 {
+            for row in r0 as usize..=r1 as usize {
+                let dy = 0.5 * l - (row as f64 + 0.5) * h - centre[1];
+                for col in c0 as usize..=c1 as usize {
+                    let dx = (col as f64 + 0.5) * h - 0.5 * l - centre[0];
+                    let px = &mut ids[row * n + col];
+                    if (*px as usize) < first && (dx * c + dy * s).abs() <= hl && (dy * c - dx * s).abs() <= hw {
+                        *px = id;
+                        shown += 1;
+                    }
+                }
+            }
+        }
+        if shown == 0 {
+            continue;
+        }
+        deficit[m] -= shown as f64;
+        covered += shown as f64;
+        let along = Vector3::new(c, s, 0.0);
+        laths.push(Lath { centre, mineral: m, euler_deg: oriented(&elongation[m], &along, spin) });
+    }
+    laths
 }
 
 /// A twinned grain: which of its pixels are the member's.
@@ -640,10 +790,9 @@ const TILE: usize = 8;
 
 /// Mineral index per grain: grains in decreasing area (ties: lower id first), each drawn
 /// among the minerals whose remaining deficit is at least half its area, with probability
-/// ∝ deficit (none: the largest deficit).
-fn assign_minerals(p: &RockParams, area: &[u64], seed: u64) -> Vec<usize> {
-    let total: u64 = area.iter().sum();
-    let mut deficit: Vec<f64> = p.minerals.iter().map(|m| m.mode * total as f64).collect();
+/// ∝ deficit (none: the largest deficit). `deficit`: each mineral's target area (pixels;
+/// −∞ for a mineral no grain may take).
+fn assign_minerals(mut deficit: Vec<f64>, area: &[u64], seed: u64) -> Vec<usize> {
     let mut order: Vec<usize> = (0..area.len()).collect();
     order.sort_by(|&a, &b| area[b].cmp(&area[a]).then(a.cmp(&b)));
     let mut r = rng(seed, 0, MINERALS);
@@ -680,8 +829,14 @@ fn assign_minerals(p: &RockParams, area: &[u64], seed: u64) -> Vec<usize> {
 pub fn fibre_orientation(r: &mut Pcg64, mu: &Vector3<f64>, d: &Vector3<f64>, kappa: f64) -> [f64; 3] {
     let u = von_mises_fisher(uniform(r), uniform(r), mu, kappa);
     let spin = std::f64::consts::TAU * uniform(r);
+    oriented(d, &u, spin)
+}
+
+/// The orientation (Bunge angles, degrees) putting the crystal direction `d` along the
+/// specimen direction `u` (both unit), turned by `spin` (radians) about it.
+fn oriented(d: &Vector3<f64>, u: &Vector3<f64>, spin: f64) -> [f64; 3] {
     // Crystal → specimen: Q = A(d → u) · R_d(spin); g = Qᵀ.
-    let q = align(d, &u) * nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(*d), spin).into_inner();
+    let q = align(d, u) * nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(*d), spin).into_inner();
     bunge_angles(&q.transpose())
 }
 

@@ -76,10 +76,23 @@ pub struct TwinGeometry {
 
 /// The unit normal to (010), b*, for cell angles α, β, γ (degrees), in x ∥ a*, z ∥ c.
 pub fn b_star(cell_deg: [f64; 3]) -> Vector3<f64> {
+    let a = a_axis(cell_deg);
+    Vector3::new(-a.y, a.x, 0.0).normalize()
+}
+
+/// The unit direct axis a, (a_x, a_y, cos β), for cell angles α, β, γ (degrees), in
+/// x ∥ a*, z ∥ c (see the module doc).
+pub fn a_axis(cell_deg: [f64; 3]) -> Vector3<f64> {
     let [al, be, ga] = cell_deg.map(f64::to_radians);
     let ay = (ga.cos() - al.cos() * be.cos()) / al.sin();
     let ax = (1.0 - ay * ay - be.cos() * be.cos()).sqrt();
-    Vector3::new(-ay, ax, 0.0).normalize()
+    Vector3::new(ax, ay, be.cos())
+}
+
+/// A feldspar's direct a axis (unit, crystal frame), by canonical mineral name; `None`
+/// for a mineral without a cell here. Feldspar laths are elongated along a.
+pub fn feldspar_a(mineral: &str) -> Option<Vector3<f64>> {
+    feldspar_cell(mineral).map(a_axis)
 }
 
 /// The unit pole of calcite's (01̄12) (see the module doc).

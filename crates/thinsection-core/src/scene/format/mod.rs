@@ -24,7 +24,7 @@ use crate::material::{self, registry};
 use crate::scene::accessory::{self, Accessory};
 use crate::scene::mineral::{self, MineralSpec};
 use crate::scene::specimen::AxisOrientation;
-use crate::rock::generate::{self as rock_generate, MineralMode, RockParams, Texture};
+use crate::rock::generate::{self as rock_generate, MineralMode, RockParams, Texture, MAX_ASPECT};
 use crate::rock::import::{self as rock_import, MapLoader, MapRequest};
 use crate::rock::twins::{self, TwinLaw};
 use crate::rock::{Grain, Labels};
@@ -160,6 +160,10 @@ pub struct RockKeys {
     pub minerals: Vec<(String, f64)>,
     /// (mineral, twin law).
     pub twins: Vec<(String, String)>,
+    /// (mineral, aspect > 1 or 1): the minerals whose grains are laths.
+    pub aspect: Vec<(String, f64)>,
+    /// Azimuth of the laths' length (degrees); `None`: uniform.
+    pub lineation_deg: Option<f64>,
     pub twin_spacing_um: f64,
     pub twin_fraction: f64,
     pub grain_size_um: f64,
@@ -222,6 +226,12 @@ impl Serialize for RockKeys {
             if !self.twins.is_empty() {
                 m.serialize_entry("twins", &Pairs(&self.twins))?;
             }
+            if !self.aspect.is_empty() {
+                m.serialize_entry("aspect", &Pairs(&self.aspect))?;
+            }
+            if let Some(a) = self.lineation_deg {
+                m.serialize_entry("lineation_deg", &a)?;
+            }
             m.serialize_entry("twin_spacing_um", &self.twin_spacing_um)?;
             m.serialize_entry("twin_fraction", &self.twin_fraction)?;
             m.serialize_entry("grain_size_um", &self.grain_size_um)?;
@@ -262,8 +272,9 @@ impl RockKeys {
     /// The generator's parameters.
     pub fn params(&self) -> RockParams {
         let twin = |name: &str| self.twins.iter().find(|(m, _)| m == name).and_then(|(_, law)| TwinLaw::named(law));
+        let aspect = |name: &str| self.aspect.iter().find(|(m, _)| m == name).map_or(1.0, |(_, a)| *a);
         RockParams {
-            minerals: self.minerals.iter().map(|(name, mode)| MineralMode { name: name.clone(), mode: *mode, twin: twin(name) }).collect(),
+            minerals: self.minerals.iter().map(|(name, mode)| MineralMode { name: name.clone(), mode: *mode, twin: twin(name), aspect: aspect(name) }).collect(),
             grain_size_um: self.grain_size_um,
             size_sigma: self.size_sigma,
             seed: self.seed,
@@ -274,6 +285,7 @@ impl RockKeys {
             twin_spacing_um: self.twin_spacing_um,
             twin_fraction: self.twin_fraction,
             pixel_um: self.pixel_um,
+            lineation_deg: self.lineation_deg,
         }
     }
 }
@@ -401,6 +413,7 @@ enum Checked {
     N([f64; 3]),
     Modes(Vec<(String, f64)>),
     Twins(Vec<(String, String)>),
+    Aspects(Vec<(String, f64)>),
     Phases(Vec<(String, String)>),
     F(f64),
     U(u64),
@@ -710,6 +723,7 @@ fn check(key: &Key, path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<C
         }
         Kind::Modes => modes(path, v, minerals).map(Checked::Modes),
         Kind::Twins => twin_laws(path, v, minerals).map(Checked::Twins),
+        Kind::Aspects => aspects(path, v, minerals).map(Checked::Aspects),
         Kind::Phases => phase_minerals(path, v, minerals).map(Checked::Phases),
         Kind::Vector => {
             let xyz: Option<Vec<f64>> = match v {
@@ -798,6 +812,27 @@ fn twin_laws(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(Str
         };
         l.geometry(&m, &key).map_err(|_| key_err(&key, Some(law), format!("the {} law is defined for {} only", l.name(), l.minerals().join(", "))))?;
         out.push((m, l.name().to_string()));
+    }
+    Ok(out)
+}
+
+/// `rock.aspect`: minerals (canonical names, each once) and their grains' length / width
+/// in [1, [`MAX_ASPECT`]].
+fn aspects(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String, f64)>> {
+    let Value::Table(t) = v else {
+        return Err(key_err(path, Some(v), "must be a table of minerals and their grains' length / width, e.g. { labradorite = 5 }"));
+    };
+    let mut out: Vec<(String, f64)> = Vec::with_capacity(t.len());
+    for (name, a) in t {
+        let key = format!("{path}.{}", show_key(name));
+        let m = material_name(&key, &Value::Str(name.clone()), true, minerals)?;
+        if out.iter().any(|(n, _)| *n == m) {
+            return Err(key_err(&key, None, format!("{m} is given twice")));
+        }
+        match a.as_f64() {
+            Some(x) if x.is_finite() && (1.0..=MAX_ASPECT).contains(&x) => out.push((m, x)),
+            _ => return Err(key_err(&key, Some(a), format!("an aspect (length / width) must be a number in [1, {}] (1: equant)", show_number(MAX_ASPECT)))),
+        }
     }
     Ok(out)
 }
@@ -902,7 +937,7 @@ fn toml_error(e: &toml::de::Error, text: &str) -> Error {
 }
 
 /// The generator's keys (not used by an imported map).
-const GENERATOR_KEYS: [&str; 11] = ["minerals", "twins", "twin_spacing_um", "twin_fraction", "grain_size_um", "size_sigma", "seed", "texture", "texture_axis", "crystal_axis", "kappa"];
+const GENERATOR_KEYS: [&str; 13] = ["minerals", "twins", "aspect", "lineation_deg", "twin_spacing_um", "twin_fraction", "grain_size_um", "size_sigma", "seed", "texture", "texture_axis", "crystal_axis", "kappa"];
 
 /// Reads a `[rock]` table: a generated rock (its limits, which depend on the film, are
 /// checked with the film) or an imported map (decoded by `loader`, checked here).
@@ -930,6 +965,14 @@ fn read_rock(t: &Tab, check_range: &dyn Fn(&str, &str) -> Result<()>, base_dir: 
     if let Some((m, law)) = twins.iter().find(|(m, _)| !minerals.iter().any(|(n, _)| n == m)) {
         return Err(key_err(format!("rock.twins.{m}"), Some(&Value::Str(law.clone())), format!("{m} is not one of rock.minerals")));
     }
+    let aspect = match t.get("aspect")? {
+        Some(Checked::Aspects(a)) => a,
+        _ => Vec::new(),
+    };
+    if let Some((m, a)) = aspect.iter().find(|(m, _)| !minerals.iter().any(|(n, _)| n == m)) {
+        return Err(key_err(format!("rock.aspect.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
+    }
+    let lineation_deg = t.opt_f("lineation_deg")?;
     let texture = t.s("texture")?;
     let fibre_keys = ["texture_axis", "crystal_axis", "kappa"];
     let vector = |k: &str| -> Result<[f64; 3]> {
@@ -949,6 +992,8 @@ fn read_rock(t: &Tab, check_range: &dyn Fn(&str, &str) -> Result<()>, base_dir: 
     Ok(RockKeys {
         minerals,
         twins,
+        aspect,
+        lineation_deg,
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
         grain_size_um: t.f("grain_size_um")?,
@@ -1009,6 +1054,8 @@ fn read_imported_rock(t: &Tab, check_range: &dyn Fn(&str, &str) -> Result<()>, b
     let mut keys = RockKeys {
         minerals: Vec::new(),
         twins: Vec::new(),
+        aspect: Vec::new(),
+        lineation_deg: None,
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
         grain_size_um: t.f("grain_size_um")?,

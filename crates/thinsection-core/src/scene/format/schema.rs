@@ -6,7 +6,7 @@ use super::value::show_number;
 use crate::film::{MAX_FILM_SIDE, MAX_WINDOWED_FILM_SIDE};
 use crate::integrator::{MAX_RAYS, MAX_RAYS_PER_PIXEL, MAX_SUPERSAMPLE, MAX_THREADS};
 use crate::scene::mineral::{DEFAULT_BG, MAX_BAND_NM, MAX_BG, MAX_INDEX, MAX_KAPPA};
-use crate::rock::generate::{MAX_KAPPA as MAX_CONCENTRATION, MAX_SIZE_SIGMA};
+use crate::rock::generate::{MAX_ASPECT, MAX_KAPPA as MAX_CONCENTRATION, MAX_SIZE_SIGMA};
 use crate::scene::{MAX_RETARDATION_NM, MAX_THICKNESS_UM};
 use crate::spectrum::{CMF_RANGE_NM, MAX_SAMPLES};
 
@@ -59,6 +59,8 @@ pub enum Kind {
     Modes,
     /// A table of minerals and their twin laws ([`crate::rock::twins::NAMES`]).
     Twins,
+    /// A table of minerals and their grains' aspect ratios (length / width).
+    Aspects,
     /// A table of EBSD phase names and the minerals they are.
     Phases,
     /// Three finite numbers, not all zero: a direction [x, y, z].
@@ -171,6 +173,8 @@ pub const KEYS: &[Key] = &[
     key("specimen", "name", Kind::Text, "", S("")),
     key("rock", "minerals", Kind::Modes, "", Absent),
     Key { also: "each one of `minerals`", ..key("rock", "twins", Kind::Twins, "", Absent) },
+    Key { also: "each one of `minerals`", ..key("rock", "aspect", Kind::Aspects, "", Absent) },
+    key("rock", "lineation_deg", Kind::Angle, "degrees", Absent),
     key("rock", "twin_spacing_um", THICKNESS, "µm", N(10.0)),
     key("rock", "twin_fraction", Kind::Number { lo: Lo::Ge(0.0), hi: Hi::Le(1.0), note: "" }, "", N(1.0)),
     key("rock", "grain_size_um", THICKNESS, "µm", N(50.0)),
@@ -329,6 +333,7 @@ impl Key {
             Kind::Indices => format!("`[nα, nβ, nγ]`, each in {}, increasing", interval(Lo::Gt(1.0), Hi::Le(MAX_INDEX))),
             Kind::Modes => "a table `{ mineral = mode, … }`, modes > 0 adding up to 1 or 100".into(),
             Kind::Twins => format!("a table `{{ mineral = law, … }}`, laws {}", choices(crate::rock::twins::NAMES)),
+            Kind::Aspects => format!("a table `{{ mineral = aspect, … }}`, aspects in {}", interval(Lo::Ge(1.0), Hi::Le(MAX_ASPECT))),
             Kind::Phases => "a table `{ phase = mineral, … }`".into(),
             Kind::Vector => "`[x, y, z]`, finite, not zero".into(),
             Kind::Point => "`[x, y]`, finite, inside the field".into(),
