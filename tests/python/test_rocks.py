@@ -361,3 +361,44 @@ def test_presets_render_small(name):
     assert "rock" in s and s.title
     image = render(s.replace(width=24, height=24, wavelengths={"samples": 8}), progress=False)
     assert image.srgb.shape == (24, 24, 3) and image.srgb.std() > 5  # grains of several colours
+
+
+# --- laths ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("line, message", [
+    ("aspect = { albite = 0.5 }", "rock.aspect.albite = 0.5"),
+    ("aspect = { albite = inf }", "rock.aspect.albite = inf"),
+    ("aspect = { calcite = 3 }", "rock.aspect.calcite = 3"),
+    ("lineation_deg = nan", "rock.lineation_deg = nan"),
+])
+def test_bad_laths_are_one_line_errors_and_write_nothing(line, message, tmp_path, capsys):
+    scene = _write(tmp_path, GRANITE.replace("[rock]", "[rock]\n" + line, 1))
+    before = set(tmp_path.iterdir())
+    rc, _, err = _main(capsys, "render", scene, "-o", tmp_path / "x.png")
+    assert rc == cli.EXIT_ERROR and err.count("\n") == 1 and message in err, err
+    assert set(tmp_path.iterdir()) == before
+
+
+@needs_grains
+def test_lath_scene_round_trips_and_its_laths_are_elongated(tmp_path):
+    """aspect and lineation_deg survive the normalised scene; the grain-id image's albite
+    grains (twin members joined to their host) are elongated along 30°."""
+    from thinsection.rocks import grains
+
+    s = Scene.from_toml(GRANITE.replace("[rock]", "[rock]\naspect = { albite = 4 }\nlineation_deg = 30", 1))
+    again = Scene.from_toml(s.to_toml())
+    assert again.to_toml() == s.to_toml() and "lineation_deg = 30" in s.to_toml()
+    g = grains(s.replace(width=200, height=200))
+    parent = np.array([row["parent"] for row in g.table])
+    host = parent[g.ids]
+    albite = [i for i, row in enumerate(g.table) if row["mineral"] == "albite" and parent[i] == i]
+    angles = []
+    for i in albite:
+        r, c = np.nonzero(host == i)
+        if r.size < 200:
+            continue
+        x, y = c - c.mean(), -(r - r.mean())
+        sxx, syy, sxy = (x * x).mean(), (y * y).mean(), (x * y).mean()
+        angles.append(math.degrees(0.5 * math.atan2(2 * sxy, sxx - syy)) % 180)
+    assert len(angles) > 5 and abs(float(np.median(angles)) - 30) < 3, angles
