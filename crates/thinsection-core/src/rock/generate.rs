@@ -13,7 +13,7 @@
 //!    wᵢ += η·(Aᵢ − aᵢ)/(π/2) on a coarse raster, as for a round cell dA/dw ≈ π/2; cf.
 //!    Bourne et al., Phil. Mag. 100, 2677 (2020), who solve the same problem by Newton's
 //!    method), then the map is labelled at its own resolution with those weights.
-//! 3b. **Laths** (minerals with `aspect` > 1): rectangles of length/width = aspect, areas
+//!    **Laths** (minerals with `aspect` > 1): rectangles of length/width = aspect, areas
 //!    from the same log-normal, centres uniform, long axes uniform in the section plane
 //!    (or all along `lineation_deg`), placed one after another on top of the cells; a
 //!    pixel already in a lath stays in it (the earlier lath crosses the later one, as
@@ -21,7 +21,7 @@
 //!    ∝ its remaining deficit of area, and laths are added until every lath mineral's
 //!    deficit is below half the mean visible area of a new lath. The cells fill between
 //!    them (a cell larger than the laths encloses several: an ophitic texture).
-//! 4. **Minerals**: cells in decreasing visible area, each given a mineral drawn with
+//! 4. **Minerals**: cells in decreasing visible area, each given an equant mineral drawn with
 //!    probability ∝ its remaining deficit of area among those whose deficit is at least
 //!    half the grain (else the one with the largest deficit): the area fractions come
 //!    within about one small grain's area of the modes.
@@ -175,7 +175,7 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
         if !(m.aspect.is_finite() && (1.0..=MAX_ASPECT).contains(&m.aspect)) {
             return Err(Error::param(format!("{}.{}", k("aspect"), m.name), m.aspect, format!("a grain's length / width must be in [1, {MAX_ASPECT}] (1: equant)")));
         }
-        if m.is_lath() && !(p.grain_size_um * (std::f64::consts::FRAC_PI_4 / m.aspect).sqrt() >= MIN_FEATURE_PX * pixel_um) {
+        if m.is_lath() && p.grain_size_um * (std::f64::consts::FRAC_PI_4 / m.aspect).sqrt() < MIN_FEATURE_PX * pixel_um {
             return Err(Error::param(format!("{}.{}", k("aspect"), m.name), m.aspect, format!("laths of grain_size_um = {} would be narrower than {MIN_FEATURE_PX} map pixels ({} µm)", p.grain_size_um, MIN_FEATURE_PX * pixel_um)));
         }
         if let Some(law) = m.twin {
