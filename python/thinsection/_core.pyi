@@ -192,6 +192,21 @@ class Renderer:
     def threads(self) -> int:
         """Worker threads of this renderer's pool."""
 
+    def keep_colour_only(self, weights: npt.NDArray[np.float64]) -> bool:
+        """Keeps colour only where the core can (analytic renders of a rock): ``weights``
+        (wavelengths, 3), C-contiguous float64, contract each pixel's spectrum S to
+        Σ_λ S(λ) weights(λ), once per grain, and no spectral image is built. Call before
+        the first pass; returns whether it applies (then :meth:`colour` is the result and
+        :meth:`image` raises ValueError)."""
+
+    @property
+    def colour_only(self) -> bool:
+        """Whether :meth:`keep_colour_only` applied."""
+
+    def colour(self) -> npt.NDArray[np.float64] | None:
+        """The colour kept by :meth:`keep_colour_only`, float64 (height, width, 3); None
+        when the render keeps spectra."""
+
     def stats(self) -> dict[str, int]:
         """``rays_done``, ``rays_total`` (analytic: lit pixels × supersample²),
         ``wavelength_samples`` (ray × wavelength evaluations so far), ``map_entries``

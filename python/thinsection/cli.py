@@ -384,7 +384,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     if angles:
         scene = _at_stage(scene, angles[0])
     grains = _grains(scene) if "grains" in extras else None
-    image = render(scene, progress=progress, on_interrupt="return")
+    # Without --spectral only the colour is needed: an analytic rock then keeps no spectra.
+    image = render(scene, progress=progress, on_interrupt="return", spectral="spectral" in extras)
     _write_all(_image_writers(image, args.output, extras, grains, args.scale_bar, _fov(scene))[1])
     m = image.metadata
     written = ", ".join(str(o) for o in outputs)
@@ -559,7 +560,7 @@ def _render_series(args: argparse.Namespace, scene, angles: list[float], out_dir
     total_s = 0.0
     try:
         for s, a, tag, png, g in zip(scenes, angles, tags, pngs, grains):
-            image = render(s, progress=progress, description=f"stage {a:g}°")
+            image = render(s, progress=progress, description=f"stage {a:g}°", spectral="spectral" in extras)
             total_s += image.metadata["wall_time_s"]
             own = {k: _tagged(p, tag) for k, p in extras.items()}
             rgb, writers = _image_writers(image, png, own, g, args.scale_bar, _fov(s))

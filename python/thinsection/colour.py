@@ -58,6 +58,7 @@ __all__ = [
     "cmfs",
     "quadrature_weights",
     "spectral_to_xyz",
+    "xyz_weights",
     "white_xyz",
     "xyz_to_srgb",
     "srgb_to_uint8",
@@ -225,6 +226,23 @@ def spectral_to_xyz(transmittance, wavelengths_nm,
         raise ValueError(
             f"transmittance shape {t.shape} does not match {wl.size} wavelengths: "
             f"the last axis must have length {wl.size}")
+    m, norm = _xyz_matrix(wl, illuminant)
+    return (t @ m) / norm
+
+
+def xyz_weights(wavelengths_nm, illuminant: IlluminantSpec = "D65") -> np.ndarray:
+    """
+    The (N, 3) weights of :func:`spectral_to_xyz`: ``k S(λ_i) [x̄, ȳ, z̄](λ_i) w_i``, so
+    that ``XYZ = T @ xyz_weights(...)`` (the same up to rounding: there the
+    normalisation is applied after the sum). The renderer contracts rock spectra with
+    them when only colour is kept (``render(..., spectral=False)``).
+    """
+    m, norm = _xyz_matrix(_wavelength_grid(wavelengths_nm), illuminant)
+    return m / norm
+
+
+def _xyz_matrix(wl: np.ndarray, illuminant: IlluminantSpec) -> tuple[np.ndarray, float]:
+    """``(S w [x̄, ȳ, z̄], Σ S ȳ w)`` on the grid: the one home of the XYZ weights."""
     s = _lamps.illuminant(illuminant, wl)
     cm = cmfs(wl)
     sw = s * quadrature_weights(wl)
@@ -233,7 +251,7 @@ def spectral_to_xyz(transmittance, wavelengths_nm,
         raise ValueError(
             f"illuminant {illuminant!r} has zero luminance on the grid "
             f"{wl[0]:g}-{wl[-1]:g} nm")
-    return (t @ (sw[:, None] * cm)) / norm
+    return sw[:, None] * cm, norm
 
 
 def white_xyz(illuminant: IlluminantSpec = "D65", wavelengths_nm=None) -> np.ndarray:

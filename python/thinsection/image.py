@@ -8,6 +8,10 @@ adapts the lamp white to D65 (not needed for D65 itself, sRGB's white; not done 
 monochromatic line, kept in its own hue: ``metadata["colour"]["adaptation"]`` is then None),
 converts to sRGB, clips and encodes (:func:`thinsection.colour.xyz_to_srgb`).
 
+An image rendered for colour only (``render(..., spectral=False)``: an analytic rock,
+whose XYZ the core contracts per grain) holds ``.xyz`` and no spectra: ``.spectral`` and
+saving ``.npy`` or ``.exr`` raise ValueError.
+
 Display exposure: an ideal polarizer passes half of the unpolarized lamp, so with a
 polarizer (or the analyzer) in, the brightest possible transmittance is ½ (the lamp
 through parallel ideal polars). The default exposure ('auto') is 2 in that case, 1 with
@@ -40,13 +44,25 @@ class Image:
     """A rendered image: ``.spectral``, ``.wavelengths_nm``, ``.xyz``, ``.srgb``,
     ``.metadata``, ``.partial``, ``.save(path)``; displays itself in Jupyter."""
 
-    def __init__(self, spectral: np.ndarray, wavelengths_nm: np.ndarray, metadata: Mapping | None = None) -> None:
-        spectral = np.asarray(spectral, dtype=np.float32)
+    def __init__(self, spectral: np.ndarray | None, wavelengths_nm: np.ndarray, metadata: Mapping | None = None,
+                 *, xyz: np.ndarray | None = None) -> None:
         wl = np.asarray(wavelengths_nm, dtype=float).ravel()
-        if spectral.ndim != 3 or spectral.shape[2] != wl.size:
-            raise ValueError(f"spectral image shape {spectral.shape} does not match {wl.size} wavelengths")
+        if spectral is None:
+            if xyz is None:
+                raise ValueError("an image needs its spectral data or its XYZ")
+            xyz = np.asarray(xyz, dtype=float)
+            if xyz.ndim != 3 or xyz.shape[2] != 3:
+                raise ValueError(f"XYZ image shape {xyz.shape} must be (height, width, 3)")
+            xyz.setflags(write=False)
+            self._shape = xyz.shape[:2]
+        else:
+            spectral = np.asarray(spectral, dtype=np.float32)
+            if spectral.ndim != 3 or spectral.shape[2] != wl.size:
+                raise ValueError(f"spectral image shape {spectral.shape} does not match {wl.size} wavelengths")
+            spectral.setflags(write=False)
+            self._shape = spectral.shape[:2]
+            xyz = None
         self._spectral = spectral
-        self._spectral.setflags(write=False)
         self._wl = wl
         self._wl.setflags(write=False)
         self._meta = dict(metadata or {})
@@ -65,15 +81,24 @@ class Image:
             c["pipeline"] = _colour.pipeline_description(
                 c["illuminant"], wavelengths_nm=self._wl, exposure=c["exposure"], clip=c["clip"],
                 adaptation=c["adaptation"])
-        self._xyz: np.ndarray | None = None
+        self._xyz: np.ndarray | None = xyz
         self._srgb: np.ndarray | None = None
 
     # --- data ---
 
     @property
     def spectral(self) -> np.ndarray:
-        """Transmittance relative to the lamp, float32 (height, width, wavelengths), read-only."""
+        """Transmittance relative to the lamp, float32 (height, width, wavelengths), read-only.
+        ValueError for an image rendered for colour only."""
+        if self._spectral is None:
+            raise ValueError("this image was rendered for colour only (render(..., spectral=False)): it has no "
+                             "spectral data")
         return self._spectral
+
+    @property
+    def has_spectral(self) -> bool:
+        """False for an image rendered for colour only (no :attr:`spectral`)."""
+        return self._spectral is not None
 
     @property
     def wavelengths_nm(self) -> np.ndarray:
@@ -82,11 +107,11 @@ class Image:
 
     @property
     def width(self) -> int:
-        return int(self._spectral.shape[1])
+        return int(self._shape[1])
 
     @property
     def height(self) -> int:
-        return int(self._spectral.shape[0])
+        return int(self._shape[0])
 
     @property
     def metadata(self) -> dict:
@@ -110,6 +135,7 @@ class Image:
     def xyz(self) -> np.ndarray:
         """CIE 1931 XYZ (height, width, 3), lamp white Y = 1 (no exposure applied)."""
         if self._xyz is None:
+            assert self._spectral is not None  # an image without spectra has its XYZ
             # By bands of rows: the float64 copy of the spectra is one band, not the film
             # (the same values: matmul works row of the image by row).
             ill = self._meta["colour"]["illuminant"]
@@ -149,7 +175,7 @@ class Image:
             c["clip"] = clip
         c.pop("pipeline", None)
         meta["colour"] = c
-        return Image(self._spectral, self._wl, meta)
+        return Image(self._spectral, self._wl, meta, xyz=None if self.has_spectral else self._xyz)
 
     # --- files ---
 
@@ -162,9 +188,9 @@ class Image:
         if ext == ".png":
             _io.write_png(p, self.srgb, self._meta)
         elif ext == ".npy":
-            _io.write_npy(p, self._spectral)
+            _io.write_npy(p, self.spectral)
         elif ext == ".exr":
-            _io.write_exr(p, self._spectral, self._wl, self._meta)
+            _io.write_exr(p, self.spectral, self._wl, self._meta)
         elif ext == ".json":
             _io.write_json(p, self._meta)
         else:

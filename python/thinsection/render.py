@@ -168,6 +168,7 @@ def render(
     pass_rays: int | None = None,
     on_interrupt: str = "raise",
     description: str | None = None,
+    spectral: bool = True,
 ) -> Image:
     """Renders a scene; returns the :class:`Image`.
 
@@ -189,6 +190,12 @@ def render(
         ``partial: true``.
     description
         Label of the progress display (default: the scene's title or "render").
+    spectral
+        ``False``: only the colour is wanted. An ``analytic`` render of a rock then
+        contracts each grain's spectrum to XYZ in the core (the colour weights of
+        :func:`thinsection.colour.xyz_weights`) and never builds the spectral image: the
+        image has ``.xyz`` and ``.srgb`` (equal to the spectral path's up to rounding) but
+        no ``.spectral``. Other scenes and methods keep their spectra either way.
 
     Raises
     ------
@@ -203,7 +210,7 @@ def render(
                             rays_per_pixel=rays_per_pixel, supersample=supersample,
                             all_wavelengths=all_wavelengths, map_phase=map_phase,
                             wavelength_sampling=wavelength_sampling, pass_rays=pass_rays)
-    job = RenderJob(scene)
+    job = RenderJob(scene, spectral=spectral)
     pass_size = int(job.scene["render"]["pass_rays"])
     partial = False
     label = description or job.scene.title or "render"
@@ -227,7 +234,7 @@ class RenderJob:
     by the caller: :func:`render` loops over it; the viewer stops between passes when the
     view changes. The image never depends on the pass sizes used."""
 
-    def __init__(self, scene: Scene) -> None:
+    def __init__(self, scene: Scene, spectral: bool = True) -> None:
         self.scene = scene
         r = scene["render"]
         self._settings = scene.core_settings()
@@ -239,6 +246,10 @@ class RenderJob:
             self._core = _core.Renderer(scene.to_core_json(), json.dumps(self._settings), r["threads"] or None)
         except ValueError as e:
             raise SceneError(f"scene rejected by the core: {e}") from None
+        if not spectral and r["method"] == "analytic":
+            wl = np.asarray(self._core.wavelengths_nm, dtype=float)
+            weights = np.ascontiguousarray(_colour.xyz_weights(wl, scene["illuminant"]), dtype=np.float64)
+            self._core.keep_colour_only(weights)
 
     @property
     def done(self) -> bool:
@@ -264,7 +275,8 @@ class RenderJob:
 
 def _finish(scene: Scene, core: Any, settings: Mapping, t0: float, started: _dt.datetime, partial: bool,
             peak_scope: str) -> Image:
-    spectral = core.image_f32()
+    xyz = core.colour() if core.colour_only else None
+    spectral = core.image_f32() if xyz is None else None
     wall = time.perf_counter() - t0
     stats = dict(core.stats())
     wl = np.asarray(core.wavelengths_nm, dtype=float)
@@ -301,8 +313,8 @@ def _finish(scene: Scene, core: Any, settings: Mapping, t0: float, started: _dt.
         "map_entries": int(stats["map_entries"]),
         "wavelength_evaluations": int(stats["wavelength_samples"]),
         "partial": bool(partial),
-        "width": int(spectral.shape[1]),
-        "height": int(spectral.shape[0]),
+        "width": int((spectral if xyz is None else xyz).shape[1]),
+        "height": int((spectral if xyz is None else xyz).shape[0]),
         "wavelengths_nm": [float(w) for w in wl],
         "quantity": "transmittance relative to the lamp (spectral); sRGB after the display exposure",
         "colour": colour_meta,
@@ -312,4 +324,6 @@ def _finish(scene: Scene, core: Any, settings: Mapping, t0: float, started: _dt.
     }
     if r["method"] == "analytic":
         meta["note"] = "analytic: deterministic; rays = quadrature points (lit pixels × supersample²)"
-    return Image(spectral, wl, meta)
+    if xyz is not None:
+        meta["colour"]["xyz"] = "contracted per grain in the core (no spectral image kept)"
+    return Image(spectral, wl, meta, xyz=xyz)

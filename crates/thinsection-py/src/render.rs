@@ -4,7 +4,7 @@
 //! end gets them from the core's scene-file reader (`SceneFile.spec_json`, `settings_json`).
 
 use numpy::ndarray::Array3;
-use numpy::{IntoPyArray, PyArray1, PyArray3};
+use numpy::{IntoPyArray, PyArray1, PyArray3, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use thinsection_core::integrator::{self, Settings, Stats};
@@ -19,6 +19,8 @@ pub struct PyRenderer {
     scene: Scene,
     renderer: integrator::Renderer,
     pool: rayon::ThreadPool,
+    /// Whether `keep_colour_only` applied.
+    colour_only: bool,
 }
 
 fn stats_dict<'py>(py: Python<'py>, s: &Stats, threads: usize) -> PyResult<Bound<'py, PyDict>> {
@@ -53,20 +55,26 @@ impl PyRenderer {
                 builder = builder.num_threads(t);
             }
             let pool = builder.build().map_err(|e| Error::Scene(format!("thread pool: {e}")))?;
-            Ok(PyRenderer { scene, renderer, pool })
+            Ok(PyRenderer { scene, renderer, pool, colour_only: false })
         })
     }
 
     /// Traces about `max_rays` more rays with the GIL released; returns how many were
     /// traced (0 once complete).
     fn run_pass(&mut self, py: Python<'_>, max_rays: u64) -> PyResult<u64> {
-        let PyRenderer { scene, renderer, pool } = self;
+        let PyRenderer { scene, renderer, pool, .. } = self;
         guard_detached(py, || pool.install(|| renderer.run_pass(scene, max_rays.max(1))))
     }
 
     #[getter]
     fn done(&self) -> bool {
         self.renderer.is_done()
+    }
+
+    /// Whether the render keeps colour only (see `keep_colour_only`).
+    #[getter]
+    fn colour_only(&self) -> bool {
+        self.colour_only
     }
 
     #[getter]
@@ -79,9 +87,39 @@ impl PyRenderer {
         stats_dict(py, &self.renderer.stats(), self.pool.current_num_threads())
     }
 
+    /// Keeps colour only where the core can (analytic rocks): `weights`, float64
+    /// (wavelengths, 3), contract each pixel's spectrum S to Σ_λ S(λ) weights(λ), per
+    /// grain, and the spectra are never built. Call before the first pass; returns whether
+    /// it applies (then `colour()` is the result and `image()` raises). ValueError for
+    /// weights of the wrong shape or not finite.
+    fn keep_colour_only(&mut self, py: Python<'_>, weights: PyReadonlyArray2<'_, f64>) -> PyResult<bool> {
+        let shape = weights.shape().to_vec();
+        let rows: Vec<[f64; 3]> = match (shape[1], weights.as_slice()) {
+            (3, Ok(flat)) => flat.chunks_exact(3).map(|r| [r[0], r[1], r[2]]).collect(),
+            _ => return Err(pyo3::exceptions::PyValueError::new_err(format!("colour_weights: shape {shape:?} must be (wavelengths, 3), C-contiguous"))),
+        };
+        let PyRenderer { scene, renderer, .. } = self;
+        let applies = guard_detached(py, move || renderer.keep_colour_only(scene, rows))?;
+        self.colour_only |= applies;
+        Ok(applies)
+    }
+
+    /// The colour kept by `keep_colour_only`, float64 (height, width, 3); None when the
+    /// render keeps spectra.
+    fn colour<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray3<f64>>>> {
+        let (scene, renderer) = (&self.scene, &self.renderer);
+        let Some(data) = guard_detached(py, || -> Result<_, Error> { Ok(renderer.colour(scene)) })? else { return Ok(None) };
+        let w = scene.film().rendered();
+        let arr = guard(|| {
+            Array3::from_shape_vec((w.height as usize, w.width as usize, 3), data).map_err(|e| Error::Scene(format!("colour shape: {e}")))
+        })?;
+        Ok(Some(arr.into_pyarray(py)))
+    }
+
     /// Current estimate: transmittance relative to the source, float64 array of shape
     /// (height, width, wavelengths).
     fn image<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        self.check_spectral()?;
         let (scene, renderer, pool) = (&self.scene, &self.renderer, &self.pool);
         let img = guard_detached(py, || -> Result<_, Error> { Ok(pool.install(|| renderer.image(scene))) })?;
         let arr = guard(|| {
@@ -94,6 +132,7 @@ impl PyRenderer {
     /// [`image`](Self::image) rounded to float32 (the same values as casting it), built
     /// without a float64 copy of the film where the integrator allows.
     fn image_f32<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        self.check_spectral()?;
         let (scene, renderer, pool) = (&self.scene, &self.renderer, &self.pool);
         let data = guard_detached(py, || -> Result<_, Error> { Ok(pool.install(|| renderer.image_f32(scene))) })?;
         let w = scene.film().rendered();
@@ -113,6 +152,15 @@ impl PyRenderer {
     /// The scene as the core understood it (normalised JSON).
     fn scene_json(&self) -> String {
         self.scene.spec.to_json()
+    }
+}
+
+impl PyRenderer {
+    fn check_spectral(&self) -> PyResult<()> {
+        if self.colour_only {
+            return Err(pyo3::exceptions::PyValueError::new_err("this render keeps colour only (keep_colour_only): it has no spectral image"));
+        }
+        Ok(())
     }
 }
 

@@ -3,11 +3,16 @@
 //! averages an N × N midpoint grid over the pixel's footprint (points outside the
 //! conoscopic aperture count as 0), which is the pixel average the Monte Carlo
 //! estimators converge to. Renders in passes over blocks of lit pixels.
+//!
+//! A render that keeps colour only ([`Analytic::keep_colour_only`]: a rock, whose pixels
+//! group their points by grain) holds three values per pixel instead of a spectrum: each
+//! grain's spectrum is contracted with the caller's colour weights once, and a pixel adds
+//! its grains' contractions ([`Scene::add_pixel_colour`]).
 
 use super::{Settings, Stats};
 use crate::error::Result;
 use crate::image::SpectralImage;
-use crate::scene::Scene;
+use crate::scene::{GrainColour, Scene};
 use rayon::prelude::*;
 
 #[derive(Debug)]
@@ -17,8 +22,9 @@ pub struct Analytic {
     lit: Vec<u32>,
     done: usize,
     wavelengths: usize,
-    /// Spectra of the lit pixels, in `lit` order.
+    /// Spectra of the lit pixels, in `lit` order (or, with `colour`, their 3 values).
     data: Vec<f64>,
+    colour: Option<GrainColour>,
 }
 
 impl Analytic {
@@ -26,7 +32,21 @@ impl Analytic {
         let (film, optics) = (*scene.film(), *scene.optics());
         let lit = optics.lit_pixels(&film);
         let l = scene.n_wavelengths();
-        Analytic { n: settings.supersample, data: vec![0.0; lit.len() * l], lit, done: 0, wavelengths: l }
+        Analytic { n: settings.supersample, data: vec![0.0; lit.len() * l], lit, done: 0, wavelengths: l, colour: None }
+    }
+
+    /// Keeps colour only: three values per pixel, Σ_λ S(λ) `weights`(λ) of its spectrum
+    /// S (one row per wavelength sample), instead of the spectrum. Applies to rocks only
+    /// (returns whether it does) and before the first pass; [`Analytic::image`] is then
+    /// all zeros and [`Analytic::colour`] the result.
+    pub fn keep_colour_only(&mut self, scene: &Scene, weights: Vec<[f64; 3]>) -> Result<bool> {
+        let colour = GrainColour::new(scene, weights)?;
+        if self.done > 0 || scene.grain_map().is_none() {
+            return Ok(false);
+        }
+        self.data = vec![0.0; self.lit.len() * 3];
+        self.colour = Some(colour);
+        Ok(true)
     }
 
     fn points_per_pixel(&self) -> u64 {
@@ -42,17 +62,36 @@ impl Analytic {
         let (n, l) = (self.n, self.wavelengths);
         let lit = &self.lit[self.done..self.done + block];
         let w = 1.0 / (n * n) as f64;
+        let points = |rays: &mut Vec<_>, p: u32| {
+            let (col, row) = (p % film.width, p / film.width);
+            rays.clear();
+            for a in 0..n {
+                for b in 0..n {
+                    let (u, v) = film.film_point(col, row, (a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
+                    rays.extend(optics.ray(&film, u, v));
+                }
+            }
+        };
+        if let Some(colour) = &self.colour {
+            self.data[self.done * 3..(self.done + block) * 3].par_chunks_mut(3).zip(lit).try_for_each_init(
+                || (scene.tracer(), Vec::with_capacity((n * n) as usize), vec![0.0; l]),
+                |(tracer, rays, scratch), (out, &p)| -> Result<()> {
+                    let out: &mut [f64; 3] = out.try_into().expect("chunks of 3");
+                    // Most pixels lie inside one grain: no need to place their points.
+                    if scene.add_uniform_pixel_colour(p % film.width, p / film.width, n * n, w, colour, out) {
+                        return Ok(());
+                    }
+                    points(rays, p);
+                    scene.add_pixel_colour(rays, tracer, w, colour, scratch, out)
+                },
+            )?;
+            self.done += block;
+            return Ok(block as u64 * self.points_per_pixel());
+        }
         self.data[self.done * l..(self.done + block) * l].par_chunks_mut(l).zip(lit).try_for_each_init(
             || (scene.tracer(), Vec::with_capacity((n * n) as usize)),
             |(tracer, rays), (out, &p)| -> Result<()> {
-                let (col, row) = (p % film.width, p / film.width);
-                rays.clear();
-                for a in 0..n {
-                    for b in 0..n {
-                        let (u, v) = film.film_point(col, row, (a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
-                        rays.extend(optics.ray(&film, u, v));
-                    }
-                }
+                points(rays, p);
                 // A rock at normal incidence: each grain under the pixel added once.
                 scene.add_pixel_spectra(rays, tracer, w, out)
             },
@@ -61,12 +100,29 @@ impl Analytic {
         Ok(block as u64 * self.points_per_pixel())
     }
 
-    /// The pixels done so far (the others are 0).
+    /// The colour of the pixels done so far (the others are 0), row-major height ×
+    /// width × 3; `None` unless [`Analytic::keep_colour_only`].
+    pub fn colour(&self, scene: &Scene) -> Option<Vec<f64>> {
+        self.colour.as_ref()?;
+        let film = scene.film();
+        let w = film.rendered();
+        let mut img = vec![0.0; w.width as usize * w.height as usize * 3];
+        for (i, &p) in self.lit[..self.done].iter().enumerate() {
+            let k = film.image_index(p);
+            img[k * 3..(k + 1) * 3].copy_from_slice(&self.data[i * 3..(i + 1) * 3]);
+        }
+        Some(img)
+    }
+
+    /// The pixels done so far (the others are 0; all are 0 when keeping colour only).
     pub fn image(&self, scene: &Scene) -> SpectralImage {
         let film = scene.film();
         let l = self.wavelengths;
         let w = film.rendered();
         let mut img = SpectralImage::new(w.width as usize, w.height as usize, scene.wavelengths_nm.clone());
+        if self.colour.is_some() {
+            return img;
+        }
         for (i, &p) in self.lit[..self.done].iter().enumerate() {
             let k = film.image_index(p);
             img.data[k * l..(k + 1) * l].copy_from_slice(&self.data[i * l..(i + 1) * l]);
@@ -80,6 +136,9 @@ impl Analytic {
         let l = self.wavelengths;
         let w = film.rendered();
         let n = w.width as usize * w.height as usize;
+        if self.colour.is_some() {
+            return vec![0f32; n * l];
+        }
         let every_pixel = self.done == n && self.lit.iter().enumerate().all(|(i, &p)| i == film.image_index(p));
         if every_pixel {
             // Orthoscopy, complete: the pixel spectra are the image, in order.

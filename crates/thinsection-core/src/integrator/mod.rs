@@ -140,6 +140,25 @@ impl Renderer {
         }
     }
 
+    /// Keeps colour only where exact and cheaper: `analytic` renders of a rock (see
+    /// [`analytic::Analytic::keep_colour_only`]); returns whether it does (otherwise the
+    /// render keeps its spectra). `weights`: one row per wavelength sample.
+    pub fn keep_colour_only(&mut self, scene: &Scene, weights: Vec<[f64; 3]>) -> Result<bool> {
+        match self {
+            Renderer::Analytic(r) => r.keep_colour_only(scene, weights),
+            _ => Ok(false),
+        }
+    }
+
+    /// The colour kept by [`Renderer::keep_colour_only`] (row-major height × width × 3);
+    /// `None` when it keeps spectra.
+    pub fn colour(&self, scene: &Scene) -> Option<Vec<f64>> {
+        match self {
+            Renderer::Analytic(r) => r.colour(scene),
+            _ => None,
+        }
+    }
+
     pub fn is_done(&self) -> bool {
         let s = self.stats();
         s.rays_done >= s.rays_total

@@ -184,14 +184,42 @@ impl GrainMap {
     #[inline]
     pub fn grain_at(&self, x_um: f64, y_um: f64) -> Option<u32> {
         let l = &self.labels;
-        let col = x_um / l.pixel_um + 0.5 * l.width as f64;
-        let row = 0.5 * l.height as f64 - y_um / l.pixel_um;
+        let (col, row) = self.cell(x_um, y_um);
         // On [0, side) truncation is the floor (and needs no call to libm's floor).
         if col >= 0.0 && row >= 0.0 && col < l.width as f64 && row < l.height as f64 {
             Some(l.ids[row as usize * l.width as usize + col as usize])
         } else {
             None
         }
+    }
+
+    /// Fractional (column, row) of the label raster at specimen-frame point (x, y), µm.
+    #[inline(always)]
+    fn cell(&self, x_um: f64, y_um: f64) -> (f64, f64) {
+        let l = &self.labels;
+        (x_um / l.pixel_um + 0.5 * l.width as f64, 0.5 * l.height as f64 - y_um / l.pixel_um)
+    }
+
+    /// The grain [`GrainMap::grain_at`] gives at every point whose coordinates lie within
+    /// those of `corners` (each coordinate between the corners' least and greatest), if
+    /// all those cells of the raster, at most 4 × 4, hold one grain; else `None`. The
+    /// lookup is monotone in each coordinate, so the bound holds in floating point.
+    pub fn grain_within(&self, corners: &[(f64, f64)]) -> Option<u32> {
+        let l = &self.labels;
+        let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for &(x, y) in corners {
+            let (c, r) = self.cell(x, y);
+            lo = (lo.0.min(c), lo.1.min(r));
+            hi = (hi.0.max(c), hi.1.max(r));
+        }
+        let inside = lo.0 >= 0.0 && lo.1 >= 0.0 && hi.0 < l.width as f64 && hi.1 < l.height as f64;
+        let (c0, r0, c1, r1) = (lo.0 as usize, lo.1 as usize, hi.0 as usize, hi.1 as usize);
+        if !inside || c1 - c0 >= 4 || r1 - r0 >= 4 {
+            return None;
+        }
+        let w = l.width as usize;
+        let id = l.ids[r0 * w + c0];
+        (r0..=r1).all(|r| l.ids[r * w + c0..=r * w + c1].iter().all(|&g| g == id)).then_some(id)
     }
 
     /// Grain `id`'s material index and principal axes (columns) in the specimen frame.

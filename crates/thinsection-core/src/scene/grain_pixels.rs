@@ -68,6 +68,42 @@ pub(super) fn shared_grain_jones(spec: &SceneSpec, grains: usize) -> Arc<GrainJo
     j
 }
 
+/// Colour weights of a render that keeps colour only, and each grain's contraction
+/// with them (see [`Scene::add_pixel_colour`]).
+#[derive(Debug)]
+pub struct GrainColour {
+    /// One row per wavelength sample (e.g. CIE XYZ: lamp × CMF × quadrature weight /
+    /// normalisation, computed by the caller).
+    pub weights: Box<[[f64; 3]]>,
+    grains: Vec<OnceLock<[f64; 3]>>,
+}
+
+impl GrainColour {
+    /// Weights for `scene` (one finite row per wavelength sample, else an error naming
+    /// `colour_weights`).
+    pub fn new(scene: &Scene, weights: Vec<[f64; 3]>) -> Result<GrainColour> {
+        if weights.len() != scene.n_wavelengths() {
+            return Err(Error::param("colour_weights", weights.len(), format!("must have one row per wavelength sample ({})", scene.n_wavelengths())));
+        }
+        if let Some(bad) = weights.iter().flatten().find(|w| !w.is_finite()) {
+            return Err(Error::param("colour_weights", bad, "must be finite"));
+        }
+        let grains = scene.grain_map().map_or(0, |m| m.grains().len());
+        Ok(GrainColour { weights: weights.into_boxed_slice(), grains: (0..grains).map(|_| OnceLock::new()).collect() })
+    }
+
+    /// Σ_λ s(λ) c(λ), in the order of the samples.
+    pub fn contract(&self, spectrum: &[f64]) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (x, w) in spectrum.iter().zip(self.weights.iter()) {
+            for k in 0..3 {
+                out[k] += x * w[k];
+            }
+        }
+        out
+    }
+}
+
 /// Whether stage angles may share M₀: every layer on the stage but the specimen is
 /// isotropic (the tube's plates are not in `layers`).
 pub(super) fn stage_shares_grains(layers: &[Layer]) -> bool {
@@ -79,13 +115,93 @@ impl Scene {
     /// (one value per wavelength sample), as [`Scene::add_spectrum`] ray by ray; rays at
     /// normal incidence through a rock's grain are grouped by grain.
     pub fn add_pixel_spectra(&self, rays: &[FilmRay], st: &mut SceneTracer, weight: f64, out: &mut [f64]) -> Result<()> {
+        let (groups, n) = self.grain_groups(rays, |ray, st| self.add_spectrum(ray, st, weight, out), st)?;
+        for &(_, count, first) in &groups[..n] {
+            let spectrum = self.group_spectrum(&rays[first], st)?;
+            let w = count as f64 * weight;
+            for (o, x) in out.iter_mut().zip(spectrum) {
+                *o += w * x;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Scene::add_pixel_spectra`] contracted to colour: adds `weight × Σ_λ S(λ) c(λ)`
+    /// over the pixel's rays to `out`, `c` = `colour.weights` (one row per wavelength
+    /// sample). A grain's contraction is computed once (`colour.grains`), so a pixel costs
+    /// O(its grains × 3); rays outside the grain path are summed in `scratch` (one value
+    /// per sample) and contracted once. Equal to contracting the pixel's spectrum up to
+    /// the order of the sums (all terms ≥ 0 for non-negative weights).
+    pub fn add_pixel_colour(&self, rays: &[FilmRay], st: &mut SceneTracer, weight: f64, colour: &GrainColour, scratch: &mut [f64], out: &mut [f64; 3]) -> Result<()> {
+        let mut any = false;
+        let (groups, n) = self.grain_groups(
+            rays,
+            |ray, st| {
+                if !any {
+                    scratch.fill(0.0);
+                    any = true;
+                }
+                self.add_spectrum(ray, st, weight, scratch)
+            },
+            st,
+        )?;
+        for &(id, count, first) in &groups[..n] {
+            let xyz = match colour.grains.get(id as usize).and_then(OnceLock::get) {
+                Some(x) => *x,
+                None => {
+                    let x = colour.contract(self.group_spectrum(&rays[first], st)?);
+                    // Two threads may both contract it: the same values, one is kept.
+                    colour.grains.get(id as usize).map_or(x, |c| *c.get_or_init(|| x))
+                }
+            };
+            let w = count as f64 * weight;
+            for (o, x) in out.iter_mut().zip(xyz) {
+                *o += w * x;
+            }
+        }
+        if any {
+            for (o, x) in out.iter_mut().zip(colour.contract(scratch)) {
+                *o += x;
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds `weight ×` a pixel's `points` quadrature points to `out` when they all lie in
+    /// one grain whose contraction is known: the footprint's corners (fractional offsets
+    /// 0 and 1, traced as the points are) bound every point's raster cell, and all those
+    /// cells hold that grain. The same sum as [`Scene::add_pixel_colour`] (one group of
+    /// `points` rays). Returns false, adding nothing, otherwise (conoscopy included).
+    pub fn add_uniform_pixel_colour(&self, col: u32, row: u32, points: u32, weight: f64, colour: &GrainColour, out: &mut [f64; 3]) -> bool {
+        let (Some(map), film, optics) = (self.grain_map(), self.film(), self.optics()) else { return false };
+        let (s, c) = self.stage_sin_cos;
+        let (dx, dy) = self.specimen_offset_um;
+        let mut corners = [(0.0, 0.0); 4];
+        for (k, corner) in corners.iter_mut().enumerate() {
+            let (u, v) = film.film_point(col, row, (k % 2) as f64, (k / 2) as f64);
+            let Some(ray) = optics.ray(film, u, v).filter(|r| r.tangential.tau() == 0.0) else { return false };
+            let (x, y) = (ray.x_um + dx, ray.y_um + dy); // as `grain_groups`
+            *corner = (c * x + s * y, -s * x + c * y);
+        }
+        let Some(xyz) = map.grain_within(&corners).and_then(|id| colour.grains.get(id as usize)).and_then(OnceLock::get) else { return false };
+        let w = points as f64 * weight;
+        for (o, x) in out.iter_mut().zip(xyz) {
+            *o += w * x;
+        }
+        true
+    }
+
+    /// Groups one pixel's rays by the rock grain they meet at normal incidence:
+    /// (grain, points, first ray) in order of first appearance (deterministic), and how
+    /// many groups; every other ray goes to `single`.
+    fn grain_groups(&self, rays: &[FilmRay], mut single: impl FnMut(&FilmRay, &mut SceneTracer) -> Result<()>, st: &mut SceneTracer) -> Result<([(u32, u32, usize); MAX_GROUPS], usize)> {
+        let mut groups: [(u32, u32, usize); MAX_GROUPS] = [(0, 0, 0); MAX_GROUPS];
         let Some(map) = self.grain_map() else {
-            return rays.iter().try_for_each(|r| self.add_spectrum(r, st, weight, out));
+            rays.iter().try_for_each(|r| single(r, st))?;
+            return Ok((groups, 0));
         };
         let (s, c) = self.stage_sin_cos;
         let (dx, dy) = self.specimen_offset_um;
-        // (grain, points, first ray) in order of first appearance: deterministic.
-        let mut groups: [(u32, u32, usize); MAX_GROUPS] = [(0, 0, 0); MAX_GROUPS];
         let mut n = 0;
         for (i, ray) in rays.iter().enumerate() {
             let (x, y) = (ray.x_um + dx, ray.y_um + dy); // as `specimen_at`
@@ -96,20 +212,17 @@ impl Scene {
                     groups[n] = (id, 1, i);
                     n += 1;
                 }
-                _ => self.add_spectrum(ray, st, weight, out)?,
+                _ => single(ray, st)?,
             }
         }
-        for &(_, count, first) in &groups[..n] {
-            let ray = &rays[first];
-            let local = self.specimen_at(ray.x_um, ray.y_um);
-            // `specimen_at` finds the same grain (the same rotation of the same point).
-            let spectrum = self.grain_spectrum(ray, local, st)?.ok_or_else(|| Error::Scene("rock: grain lookup disagrees".into()))?;
-            let w = count as f64 * weight;
-            for (o, x) in out.iter_mut().zip(spectrum) {
-                *o += w * x;
-            }
-        }
-        Ok(())
+        Ok((groups, n))
+    }
+
+    /// The spectrum of a group's grain, from its first ray.
+    fn group_spectrum(&self, ray: &FilmRay, st: &mut SceneTracer) -> Result<&[f64]> {
+        let local = self.specimen_at(ray.x_um, ray.y_um);
+        // `specimen_at` finds the same grain (the same rotation of the same point).
+        self.grain_spectrum(ray, local, st)?.ok_or_else(|| Error::Scene("rock: grain lookup disagrees".into()))
     }
 
     /// Grain `id`'s spectrum at normal incidence from the shared M₀ table (see the

@@ -25,6 +25,7 @@ mod grain_pixels;
 mod tracing;
 
 pub use tracing::SceneTracer;
+pub use grain_pixels::GrainColour;
 
 use crate::camera::Optics;
 use crate::film::Film;
