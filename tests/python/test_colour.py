@@ -545,3 +545,16 @@ def test_a_d65_render_does_not_import_colour_science():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[2])
     assert out.stdout.strip() == "False", out.stderr
+
+
+@pytest.mark.parametrize("lamp", ["D65", "A", 589.3])
+def test_xyz_weights_are_the_spectral_to_xyz_contraction(lamp):
+    """colour.xyz_weights (what the core contracts rock spectra with, render(spectral=False))
+    is spectral_to_xyz as a matrix: the same XYZ to rounding, and the lamp seen directly
+    (T ≡ 1) has Y = 1."""
+    wl = tl.illuminant_wavelengths(lamp, None if lamp == 589.3 else np.linspace(400, 700, 31))
+    w = tc.xyz_weights(wl, lamp)
+    assert w.shape == (wl.size, 3) and (w >= 0).all()
+    t = np.random.default_rng(1).uniform(0, 1, (50, wl.size))
+    np.testing.assert_allclose(t @ w, tc.spectral_to_xyz(t, wl, lamp), rtol=1e-14, atol=0)
+    assert abs(w[:, 1].sum() - 1.0) < 1e-15

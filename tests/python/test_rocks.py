@@ -93,6 +93,57 @@ def test_parse_stage():
     assert [angle_tag(a) for a in (0, 10, 22.5, -45, 0.125)] == ["000", "010", "022.5", "-045", "000.125"]
 
 
+def test_colour_only_renders_equal_the_spectral_path():
+    """render(spectral=False) of an analytic rock (the core contracts each grain's spectrum
+    to XYZ with colour.xyz_weights; no spectral image) against the spectral path, over a
+    twinned granite at several stage angles, analyzer in and out, with a first-order red
+    plate: the XYZ differ only by the spectral image's float32 rounding (relative ≤ 2⁻²⁴,
+    all terms ≥ 0), the sRGB bytes by at most 1 level at ≤ 1e-4 of the values (measured:
+    none); threads do not change a bit."""
+    from thinsection import colour
+
+    base = Scene.from_toml(GRANITE).replace(render={"supersample": 3})
+    red = {"accessory": "first_order_red"}
+    for stage, analyzer, plate in [(0.0, True, False), (25.0, True, True), (70.0, False, False), (-40.0, True, True)]:
+        s = base.replace(stage_deg=stage, plate=[red] if plate else [])
+        if not analyzer:
+            s = s.replace(microscope={"analyzer_deg": False})
+        spectral = render(s, progress=False)
+        fast = render(s, progress=False, spectral=False)
+        assert spectral.has_spectral and not fast.has_spectral
+        assert fast.metadata["colour"]["xyz"].startswith("contracted per grain")
+        want, got = spectral.xyz, fast.xyz
+        assert got.shape == want.shape == (40, 48, 3) and want.max() > 0.01
+        # The f32 image's XYZ against the exact contraction (the same weights).
+        exact = spectral.spectral.astype(np.float64) @ colour.xyz_weights(spectral.wavelengths_nm, s["illuminant"])
+        np.testing.assert_allclose(want, exact, rtol=1e-14, atol=0)
+        rel = np.abs(got - want) / np.maximum(want, 1e-300)
+        assert rel.max() <= 2.0**-24, (stage, rel.max())
+        d = np.abs(fast.srgb.astype(int) - spectral.srgb.astype(int))
+        assert d.max() <= 1 and np.count_nonzero(d) <= 1e-4 * d.size + 1, (stage, np.count_nonzero(d))
+        assert np.array_equal(render(s, progress=False, spectral=False, threads=1).xyz, got)
+        with pytest.raises(ValueError, match="colour only"):
+            fast.spectral  # noqa: B018
+    # Other methods keep their spectra.
+    assert render(Scene.from_toml(PLATE), progress=False, spectral=False).has_spectral
+
+
+def test_colour_only_image_has_no_spectral_outputs(tmp_path, capsys):
+    img = render(Scene.from_toml(GRANITE), progress=False, spectral=False)
+    for ext in (".npy", ".exr"):
+        with pytest.raises(ValueError, match="colour only"):
+            img.save(tmp_path / f"x{ext}")
+    assert list(tmp_path.iterdir()) == []
+    assert np.array_equal(img.with_display(exposure=1.0).xyz, img.xyz)
+    # The CLI keeps the spectra when asked for them: the series' .npy files.
+    scene = _write(tmp_path, GRANITE)
+    rc, _, err = _main(capsys, "render", scene, "--stage", "0,45", "-o", tmp_path / "s", "--spectral",
+                       tmp_path / "t.npy", "--no-progress")
+    assert rc == 0, err
+    for tag in ("000", "045"):
+        assert np.load(tmp_path / f"t-{tag}.npy").shape == (40, 48, 16)
+
+
 @pytest.mark.parametrize("scene_text", [GRANITE, PLATE], ids=["rock", "plate"])
 def test_stage_series_equals_single_renders(scene_text, tmp_path, capsys):
     scene = _write(tmp_path, scene_text)

@@ -500,3 +500,73 @@ fn the_conoscopic_point_picks_its_grain() {
     let outside = SceneSpec { optics, ..ortho(mount(Some(rock(Some([61.0, 0.0])))), grid, 8, 8, 120.0) };
     assert!(Scene::new(outside).unwrap_err().to_string().contains("in the field of view"));
 }
+
+/// Colour-only renders (`keep_colour_only`: each grain's spectrum contracted once, a
+/// pixel adding its grains' contractions; pixels inside one grain without placing their
+/// points) equal the contraction Σ_λ S(λ) c(λ) of the spectral render's pixels S to 1e-12
+/// relative (all terms ≥ 0: only the order of the sums differs), for a generated granite
+/// (albite twin lamellae 2 pixels wide) at several stage angles, analyzer in and out,
+/// with and without a quartz plate in the tube, and in conoscopy; bit for bit the same
+/// on 1 and 3 threads. Other methods and non-rock scenes keep their spectra.
+#[test]
+fn colour_only_rock_renders_equal_the_contracted_spectra() {
+    use thinsection_core::integrator::{Method, Renderer, Settings};
+    let grid = WavelengthGrid { start_nm: 400.0, end_nm: 700.0, samples: 9 };
+    // Any weights ≥ 0 (the equality is linear algebra): a smooth, unequal set.
+    let weights: Vec<[f64; 3]> = (0..grid.samples).map(|i| [1.0 + i as f64, 0.5 + (i as f64).sin().abs(), 1.0 / (1.0 + i as f64)]).collect();
+    let mut minerals = granite();
+    minerals[2].twin = Some(TwinLaw::Albite); // lamellae 2 film pixels wide
+    let p = params(minerals, 40.0, 5);
+    let settings = Settings { method: Method::Analytic, rays: 0, seed: 0, all_wavelengths: true, supersample: 3, map_phase: Default::default(), map_memory_limit_bytes: None };
+    let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p), conoscopic_point_um: None };
+    let tube = LayerSpec::Crystal { name: String::new(), material: "quartz".into(), thickness_um: 20.0, axis: AxisOrientation { azimuth_deg: 30.0, plunge_deg: 0.0 }, on_stage: false };
+    let run = |spec: &SceneSpec, threads: usize, colour: bool| {
+        let scene = Scene::new(spec.clone()).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut r = Renderer::new(&scene, &settings).unwrap();
+            let kept = colour && r.keep_colour_only(&scene, weights.clone()).unwrap();
+            while r.run_pass(&scene, 500).unwrap() > 0 {}
+            (kept, r.colour(&scene), r.image(&scene))
+        })
+    };
+    let cono = Optics::Conoscopic { model: ConoscopeModel::Microscope, na: 0.6, condenser_na: 0.9 };
+    let cases = [(Some(90.0), 0.0, false, None), (Some(90.0), 37.5, true, None), (Some(90.0), 90.0, false, None), (None, -12.0, true, None), (Some(90.0), 20.0, false, Some(cono))];
+    for (analyzer, stage_deg, plate, optics) in cases {
+        let mut layers = mount(Some(rock.clone()));
+        if plate {
+            layers.push(tube.clone());
+        }
+        let (w, h) = if optics.is_some() { (12, 12) } else { (40, 32) };
+        let base = ortho(layers, grid.clone(), w, h, 200.0);
+        let spec = SceneSpec { stage_deg, analyzer_deg: analyzer, optics: optics.unwrap_or(base.optics), ..base };
+        let (kept, colour, _) = run(&spec, 3, true);
+        let colour = colour.expect("a rock keeps colour only");
+        assert!(kept);
+        let (_, none, image) = run(&spec, 2, false);
+        assert!(none.is_none());
+        let mut worst: f64 = 0.0;
+        for (k, got) in colour.chunks(3).enumerate() {
+            let s = &image.data[k * grid.samples..(k + 1) * grid.samples];
+            for c in 0..3 {
+                let want: f64 = s.iter().zip(&weights).map(|(x, w)| x * w[c]).sum();
+                let scale: f64 = s.iter().zip(&weights).map(|(x, w)| (x * w[c]).abs()).sum();
+                worst = worst.max((got[c] - want).abs() / scale.max(1e-300));
+            }
+        }
+        assert!(worst < 1e-12, "stage {stage_deg}°, analyzer {analyzer:?}, plate {plate}, {optics:?}: relative difference {worst:e}");
+        assert!(colour.iter().any(|&x| x > 1e-3), "a dark film proves nothing");
+        assert_eq!(run(&spec, 1, true).1.unwrap(), colour, "stage {stage_deg}°: 1 and 3 threads differ");
+    }
+    // The film shows many grains and twin lamellae (pixels of several grains).
+    let scene = Scene::new(ortho(mount(Some(rock.clone())), grid.clone(), 40, 32, 200.0)).unwrap();
+    let ids: std::collections::BTreeSet<u32> = scene.grain_ids().unwrap().into_iter().collect();
+    assert!(ids.len() >= 10, "{} grains in the field", ids.len());
+    // A plate, and the Monte Carlo estimators, keep their spectra.
+    let plate = Scene::new(ortho(mount(Some(plate_of("quartz", [10.0, 60.0, 0.0]))), grid.clone(), 4, 4, 20.0)).unwrap();
+    assert!(!Renderer::new(&plate, &settings).unwrap().keep_colour_only(&plate, weights.clone()).unwrap());
+    let coherent = Settings { method: Method::Coherent, rays: 64, ..settings };
+    assert!(!Renderer::new(&scene, &coherent).unwrap().keep_colour_only(&scene, weights.clone()).unwrap());
+    let err = Renderer::new(&scene, &settings).unwrap().keep_colour_only(&scene, weights[1..].to_vec()).unwrap_err();
+    assert!(err.to_string().contains("colour_weights"), "{err}");
+}
