@@ -516,7 +516,7 @@ fn colour_only_rock_renders_equal_the_contracted_spectra() {
     let weights: Vec<[f64; 3]> = (0..grid.samples).map(|i| [1.0 + i as f64, 0.5 + (i as f64).sin().abs(), 1.0 / (1.0 + i as f64)]).collect();
     let mut minerals = granite();
     minerals[2].twin = Some(TwinLaw::Albite); // lamellae 2 film pixels wide
-    let p = params(minerals, 40.0, 5);
+    let p = RockParams { pixel_um: Some(5.0), ..params(minerals, 40.0, 5) };
     let settings = Settings { method: Method::Analytic, rays: 0, seed: 0, all_wavelengths: true, supersample: 3, map_phase: Default::default(), map_memory_limit_bytes: None };
     let rock = LayerSpec::Rock { name: String::new(), thickness_um: 30.0, grains: RockGrains::Generated(p), conoscopic_point_um: None };
     let tube = LayerSpec::Crystal { name: String::new(), material: "quartz".into(), thickness_um: 20.0, axis: AxisOrientation { azimuth_deg: 30.0, plunge_deg: 0.0 }, on_stage: false };
