@@ -183,7 +183,8 @@ def markdown(rk: dict) -> list[str]:
             " import)" for s, f in mem["films"].items()]
     growth = mem["growth"]
     L += [f"Peak RSS against the film (the same rock, `pixel_um` fixed): {'; '.join(rows)}: the film's part grows"
-          f" {'–' if growth is None else f'{growth:.2f}'}× for {mem['pixel_ratio']:.0f}× the pixels. It is the spectral"
-          " image (81 samples a pixel: the core's float64 pixel spectra, then the float32 image handed to Python);"
-          " the grain map is held once by the scene and read by every thread.", ""]
+          f" {'–' if growth is None else f'{growth:.2f}'}× for {mem['pixel_ratio']:.0f}× the pixels. Without --spectral"
+          " no spectral image is built (each grain's spectrum is contracted to XYZ once, a pixel adds its grains'"
+          " XYZ): it is the colour image (the core's three float64 a pixel, the XYZ handed to Python, the sRGB"
+          " steps); the grain map is held once by the scene and read by every thread.", ""]
     return L
