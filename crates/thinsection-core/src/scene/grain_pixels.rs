@@ -29,6 +29,9 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// supersampling) adds its remaining points one by one.
 const MAX_GROUPS: usize = 16;
 
+/// A pixel's rays by grain: (grain, points, first ray), the first of them in use.
+type Groups = [(u32, u32, usize); MAX_GROUPS];
+
 /// Per grain of a rock, M₀ at every wavelength sample (see the module doc), filled on
 /// first use by whichever thread meets the grain (the values do not depend on which).
 #[derive(Debug)]
@@ -194,8 +197,8 @@ impl Scene {
     /// Groups one pixel's rays by the rock grain they meet at normal incidence:
     /// (grain, points, first ray) in order of first appearance (deterministic), and how
     /// many groups; every other ray goes to `single`.
-    fn grain_groups(&self, rays: &[FilmRay], mut single: impl FnMut(&FilmRay, &mut SceneTracer) -> Result<()>, st: &mut SceneTracer) -> Result<([(u32, u32, usize); MAX_GROUPS], usize)> {
-        let mut groups: [(u32, u32, usize); MAX_GROUPS] = [(0, 0, 0); MAX_GROUPS];
+    fn grain_groups(&self, rays: &[FilmRay], mut single: impl FnMut(&FilmRay, &mut SceneTracer) -> Result<()>, st: &mut SceneTracer) -> Result<(Groups, usize)> {
+        let mut groups: Groups = [(0, 0, 0); MAX_GROUPS];
         let Some(map) = self.grain_map() else {
             rays.iter().try_for_each(|r| single(r, st))?;
             return Ok((groups, 0));
