@@ -831,7 +831,7 @@ def evaluate_targets(rep: dict) -> list[dict]:
     if c:
         t.update(value=c["converged_s"],
                  met=c["first_frame_s"] <= vw.TARGET_CONO_FIRST_S and c["converged_s"] <= vw.TARGET_CONO_CONVERGED_S,
-                 measured=f"first frame {1000 * c['first_frame_s']:.0f} ms, converged {c['converged_s']:.2f} s"
+                 measured=f"first frame {1000 * c['first_frame_s']:.0f} ms, converged (mean ΔE00 < 1) {c['converged_s']:.2f} s"
                           f" ({c['method']})")
     else:
         t.update(met=None, measured="not measured")

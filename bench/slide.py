@@ -58,8 +58,9 @@ method = "analytic"
 supersample = 1
 """
 
-#: (width, height, tile) of the scaling slide (1 µm/px, 41 wavelength samples).
-SCALING = {"full": (1024, 768, 256), "quick": (512, 256, 128)}
+#: (width, height, tile) of the scaling slide (1 µm/px, 41 wavelength samples): 12 tiles, each long
+#: beside the scheduler's per-task overhead (renders are colour-only: a 512² tile takes ~0.3 s).
+SCALING = {"full": (2048, 1536, 512), "quick": (512, 256, 128)}
 #: (width, height, tile) of the memory runs (8 wavelength samples: memory, not speed).
 MEMORY = {"full": [(512, 512, 64), (512, 512, 256), (2048, 1024, 64)],
           "quick": [(256, 256, 64), (256, 256, 128), (512, 256, 64)]}

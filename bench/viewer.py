@@ -8,8 +8,10 @@ fresh process, driven over its WebSocket from this process on the same machine.
   over their wall time, the first frame of each step counted (512², from the basis). Also
   the times of the first view: to its first frame, the full film, the converged image and
   the stage basis.
-- **Conoscopic figure**, 256²: the time from the request to the first frame and to the
-  converged image.
+- **Conoscopic figure**, 256²: the time from the request to the first frame, to the first
+  full-size frame within mean ΔE00 < 1 of the analytic reference (supersample 4, as in
+  bench/latency.py; "converged" as issue 14 defines it), and to the last level (the
+  scene's own render settings).
 
 Target (issue 15): drag ≥ 20 frames/s; conoscopic first frame ≤ 150 ms, converged ≤ 1 s.
 """
@@ -17,6 +19,7 @@ Target (issue 15): drag ≥ 20 frames/s; conoscopic first frame ≤ 150 ms, conv
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import statistics
@@ -50,7 +53,8 @@ DEFINITION = (
     " process on the same machine (localhost); times from sending a view to receiving its frame (sRGB bytes),"
     " so they include the scene check, the render levels, the colour conversion and the transfer. Drag: a new"
     " stage angle (+1°) sent as soon as the first frame of the last arrives; frames/s = steps / wall time."
-    " Conoscopic: request to first frame, and to the converged image; median of the rounds"
+    " Conoscopic: request to first frame, to the first 256² frame with mean ΔE00 < 1 over the lit pixels against"
+    " the analytic figure at supersample 4 (converged), and to the last level; median of the rounds"
 )
 
 
@@ -127,24 +131,75 @@ def _drag(ws_url: str, settings: dict, steps: int) -> dict[str, Any]:
             "levels": first["levels"]}
 
 
-def _cono(ws_url: str, settings: dict, rounds: int) -> dict[str, Any]:
+def _frame_rgb(m) -> tuple[dict, Any] | None:
+    """A frame message's header and its sRGB pixels (height, width, 3) uint8; None for text."""
+    import numpy as np
+
+    if not isinstance(m, bytes):
+        msg = json.loads(m)
+        if msg.get("type") == "error":
+            raise RuntimeError(f"viewer error: {msg['message']}")
+        return None
+    n = struct.unpack("<I", m[:4])[0]
+    h = json.loads(m[4:4 + n])
+    px = np.frombuffer(m[4 + n:], dtype=np.uint8)
+    return h, px.reshape(h["height"], h["width"], -1)[..., :3]
+
+
+def _reference(scene: str, settings: dict, stage: float):
+    """The analytic figure, supersample 4, of the view at 256² (the convergence reference,
+    as in bench/latency.py), and the mask of its lit pixels."""
+    from thinsection.render import render
+    from thinsection.scene import Scene
+
+    s = Scene.load(ROOT / scene, [*settings.items(), ("microscope.stage_deg", stage),
+                                  ("film.width", 256), ("film.height", 256)])
+    ref = render(s, method="analytic", supersample=4, progress=False)
+    return ref.srgb, s.lit_mask
+
+
+def _cono(ws_url: str, scene: str, settings: dict, rounds: int) -> dict[str, Any]:
+    """Request to first frame, to the first full-size frame within mean ΔE00 < 1 of the
+    reference (converged, the definition of issue 14), and to the last level (the scene's
+    own render settings)."""
     from websockets.sync.client import connect
 
-    firsts, finals = [], []
+    from thinsection.colour import delta_e00_srgb
+
+    firsts, convs, finals, frames = [], [], [], []
     with connect(ws_url, max_size=None) as ws:
         ws.recv()
         for r in range(rounds):
+            stage = 10.0 * r
+            ref, mask = _reference(scene, settings, stage)
             t0 = time.perf_counter()
             ws.send(json.dumps({"type": "view", "id": r + 1, "size": 256,
-                                "settings": {**settings, "microscope.stage_deg": 10.0 * r}}))
-            f = _wait(ws, r + 1, False)
-            firsts.append(time.perf_counter() - t0)
-            first_width = f["width"]
-            f = _wait(ws, r + 1, True)
-            finals.append(time.perf_counter() - t0)
-    return {"first_frame_s": statistics.median(firsts), "converged_s": statistics.median(finals),
-            "first_frame_width": first_width, "method": f["method"], "rounds": rounds,
-            "first_all_s": firsts, "converged_all_s": finals}
+                                "settings": {**settings, "microscope.stage_deg": stage}}))
+            first = conv = None
+            levels = []
+            while True:
+                got = _frame_rgb(ws.recv(timeout=300))
+                if got is None or got[0]["id"] != r + 1:
+                    continue
+                h, rgb = got
+                t = time.perf_counter() - t0
+                de = float(delta_e00_srgb(rgb, ref)[mask].mean()) if rgb.shape[:2] == ref.shape[:2] else None
+                levels.append({"s": t, "width": h["width"], "method": h["method"], "delta_e00": de})
+                if first is None:
+                    first, first_width = t, h["width"]
+                if conv is None and de is not None and de < 1.0:
+                    conv = t
+                if h["final"]:
+                    final, method = t, h["method"]
+                    break
+            firsts.append(first)
+            convs.append(conv if conv is not None else math.inf)
+            finals.append(final)
+            frames.append(levels)
+    return {"first_frame_s": statistics.median(firsts), "converged_s": statistics.median(convs),
+            "final_s": statistics.median(finals), "first_frame_width": first_width, "method": method,
+            "rounds": rounds, "first_all_s": firsts, "converged_all_s": convs, "final_all_s": finals,
+            "frames": frames}
 
 
 def _grain_count(scene: str, settings: dict) -> int:
@@ -163,7 +218,7 @@ def measure(steps: int = 30, rounds: int = 3, log=print) -> dict[str, Any]:
         proc, url = _start(scene)
         try:
             if name == "conoscopic":
-                out[name] = _cono(url, settings, rounds)
+                out[name] = _cono(url, scene, settings, rounds)
             else:
                 out[name] = _drag(url, settings, steps)
         finally:
@@ -179,6 +234,13 @@ def measure(steps: int = 30, rounds: int = 3, log=print) -> dict[str, Any]:
         "cono_converged": out["conoscopic"]["converged_s"] <= TARGET_CONO_CONVERGED_S,
     }
     return out
+
+
+def _levels_line(c: dict) -> str:
+    """The conoscopic view's frames in the first round: arrival time, size, ΔE00."""
+    parts = [f"{1000 * f['s']:.0f} ms {f['width']}² {f['method']}"
+             + (f" (ΔE00 {f['delta_e00']:.2f})" if f["delta_e00"] is not None else "") for f in c["frames"][0]]
+    return "The conoscopic view's frames (first round): " + "; ".join(parts) + "."
 
 
 def section(v: dict) -> list[str]:
@@ -201,8 +263,11 @@ def section(v: dict) -> list[str]:
          f"{ok(r['fps'] >= TARGET_FPS)} |",
          f"| 256² conoscopic figure, first frame | {1000 * c['first_frame_s']:.0f} ms ({c['first_frame_width']}² px) "
          f"| ≤ {1000 * TARGET_CONO_FIRST_S:.0f} ms | {ok(c['first_frame_s'] <= TARGET_CONO_FIRST_S)} |",
-         f"| 256² conoscopic figure, converged ({c['method']}) | {c['converged_s']:.2f} s | "
-         f"≤ {TARGET_CONO_CONVERGED_S:g} s | {ok(c['converged_s'] <= TARGET_CONO_CONVERGED_S)} |", "",
+         f"| 256² conoscopic figure, converged (first frame with mean ΔE00 < 1 against analytic supersample 4)"
+         f" | {c['converged_s']:.2f} s | ≤ {TARGET_CONO_CONVERGED_S:g} s | {ok(c['converged_s'] <= TARGET_CONO_CONVERGED_S)} |",
+         *([f"| 256² conoscopic figure, last level ({c['method']}, the scene's own settings) | {c['final_s']:.2f} s | | |"]
+           if "final_s" in c else []), "",
+         *([_levels_line(c)] if c.get("frames") else []), *([""] if c.get("frames") else []),
          "The first view (512², from the request): "
          f"quartz first frame {1000 * q['first_frame_s']:.0f} ms, full film {q['full_film_s']:.2f} s, converged "
          f"{q['converged_s']:.2f} s, stage basis ready {q['basis_ready_s']:.2f} s; rock first frame "

@@ -537,6 +537,8 @@ def _render_series(args: argparse.Namespace, scene, angles: list[float], out_dir
                    extras: dict[str, Path], progress: str) -> int:
     """Renders one image per stage angle (each as a single render at that angle), then the
     contact sheet; writes all or nothing."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from thinsection import io as _io
     from thinsection.figures import angle_label, angle_tag, contact_sheet
     from thinsection.render import render
@@ -556,17 +558,28 @@ def _render_series(args: argparse.Namespace, scene, angles: list[float], out_dir
     created = not out_dir.exists()
     out_dir.mkdir(exist_ok=True)
     temps = _Temps()
-    thumbs: list = []
     total_s = 0.0
+
+    def write_outputs(image, png, own, g, fov):
+        rgb, writers = _image_writers(image, png, own, g, args.scale_bar, fov)
+        for path, write in writers:
+            temps.write(path, write)
+        return rgb
+
+    # One angle's colour encoding and files are written by a second thread while the next
+    # angle renders (both release the GIL); one writer thread, so the outputs are written
+    # in order, and all are waited for before the commit or the discard.
+    writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="series-writer")
+    done: list = []
     try:
         for s, a, tag, png, g in zip(scenes, angles, tags, pngs, grains):
             image = render(s, progress=progress, description=f"stage {a:g}°", spectral="spectral" in extras)
             total_s += image.metadata["wall_time_s"]
             own = {k: _tagged(p, tag) for k, p in extras.items()}
-            rgb, writers = _image_writers(image, png, own, g, args.scale_bar, _fov(s))
-            for path, write in writers:
-                temps.write(path, write)
-            thumbs.append(rgb)
+            done.append(writer.submit(write_outputs, image, png, own, g, _fov(s)))
+            if len(done) > 1:
+                done[-2].result()  # at most one angle's outputs waiting: memory stays one image's
+        thumbs = [f.result() for f in done]
         title = f"{scene.title or 'stage series'}: stage angle"
         sheet = contact_sheet(thumbs, [angle_label(a) for a in angles], title=title)
         meta = {"title": scene.title, "version": __version__, "description": "contact sheet of a stage series",
@@ -574,14 +587,17 @@ def _render_series(args: argparse.Namespace, scene, angles: list[float], out_dir
         temps.write(sheet_path, lambda tmp: _io.write_png(tmp, sheet, meta))
         temps.commit()
     except KeyboardInterrupt:
+        writer.shutdown(wait=True, cancel_futures=True)
         temps.discard()
         _remove_if_empty(out_dir, created)
         print(f"{PROG}: interrupted: no stage series written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BaseException:
+        writer.shutdown(wait=True, cancel_futures=True)
         temps.discard()
         _remove_if_empty(out_dir, created)
         raise
+    writer.shutdown(wait=True)
     print(f"wrote {len(pngs)} images and {sheet_path.name} to {out_dir} (stage {angle_label(angles[0])} to "
           f"{angle_label(angles[-1])}, {scenes[0]['render']['method']}, {total_s:.2f} s)")
     return EXIT_OK

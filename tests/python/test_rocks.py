@@ -169,6 +169,29 @@ def test_stage_series_equals_single_renders(scene_text, tmp_path, capsys):
     assert w > 4 * base["film"]["width"] and h > base["film"]["height"]  # one row of 4, labelled
 
 
+def test_a_series_that_fails_while_writing_leaves_nothing(tmp_path, capsys, monkeypatch):
+    """The third image's file fails (in the writer thread, while the next angle renders):
+    one-line error, no image, no temporary file, no directory."""
+    from thinsection import io as _io
+
+    scene = _write(tmp_path, PLATE)
+    calls = []
+    real = _io.write_png
+
+    def failing(path, *a, **k):
+        calls.append(path)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(_io, "write_png", failing)
+    out = tmp_path / "series"
+    rc, _, err = _main(capsys, "render", scene, "--stage", "0:90:15", "-o", out, "--no-progress")
+    assert rc == cli.EXIT_ERROR and len(calls) == 3
+    assert err.count("\n") == 1 and "No space left on device" in err and "no output was written" in err, err
+    assert not out.exists()
+
+
 def test_one_stage_angle_overrides_the_scene(tmp_path, capsys):
     scene = _write(tmp_path, PLATE)
     out = tmp_path / "x.png"
