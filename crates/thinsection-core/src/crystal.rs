@@ -501,6 +501,16 @@ fn aberth_real(p: &Poly, ev: &mut [f64; 4], max_sweeps: usize) -> bool {
     false
 }
 
+/// Relative separation below which two roots found from the estimates are taken to be
+/// an optic axis's nearly double pair and found again from the circle (see
+/// [`quartic_roots`]).
+const NEAR_DOUBLE: f64 = 1e-4;
+
+/// Every pair of the four roots more than [`NEAR_DOUBLE`] apart (relative).
+fn separated(ev: &[C; 4]) -> bool {
+    (0..4).all(|i| (i + 1..4).all(|j| (ev[i] - ev[j]).norm() > NEAR_DOUBLE * (1.0 + ev[i].norm())))
+}
+
 /// The four roots of a quartic (leading coefficient ≠ 0) by the Aberth-Ehrlich
 /// iteration (to 1e-12, at most 200 sweeps), polished by Newton's method.
 fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
@@ -510,27 +520,34 @@ fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
         let bound = 1.0 + p.0[..4].iter().map(|c| (c / lead).abs()).fold(0.0, f64::max);
         std::array::from_fn(|k| C::from_polar(0.5 * bound, 0.4 + k as f64 * std::f64::consts::FRAC_PI_2))
     };
+    let from_circle = || {
+        let mut ev = circle();
+        aberth(p, &mut ev, 200);
+        ev
+    };
     let ev = match start {
         RootStart::Near(estimates) => {
             // Real roots (every propagating mode of a lossless medium) from real
             // estimates: the same iteration in real arithmetic; else the complex one.
             let mut re = estimates.map(|z| z.re);
             let mut ev = estimates;
-            if aberth_real(p, &mut re, ESTIMATE_SWEEPS) {
-                re.map(C::from)
+            let found = if aberth_real(p, &mut re, ESTIMATE_SWEEPS) {
+                Some(re.map(C::from))
             } else if aberth(p, &mut ev, ESTIMATE_SWEEPS) {
-                ev
+                Some(ev)
             } else {
-                let mut ev = circle();
-                aberth(p, &mut ev, 200);
-                ev
+                None
+            };
+            // Near an optic axis two roots nearly coincide, and iterates started from
+            // estimates (whose error is of order (n_γ − n_α)², far larger than the roots'
+            // separation) can meet on one of them, or between them: there the circle start,
+            // which the repulsion keeps on distinct roots, decides.
+            match found {
+                Some(ev) if separated(&ev) => ev,
+                _ => from_circle(),
             }
         }
-        RootStart::Circle => {
-            let mut ev = circle();
-            aberth(p, &mut ev, 200);
-            ev
-        }
+        RootStart::Circle => from_circle(),
     };
     if ev.iter().all(|z| z.im == 0.0) {
         return polish_real(p, ev.map(|z| z.re)).map(C::from);
