@@ -59,6 +59,29 @@ pub fn sin_cos(phi: f64) -> (f64, f64) {
     (f64::from_bits(sin.to_bits() ^ sin_flip), f64::from_bits(cos.to_bits() ^ cos_flip))
 }
 
+/// [`sin_cos`] in floating-point operations alone (truncations, selects, sign flips by
+/// multiplication): no integer conversion, so that a loop over many phases vectorizes.
+/// Bit for bit the same values (the octant is the same integer, held exactly in an f64
+/// below 2⁵²; tested).
+#[inline(always)]
+pub fn sin_cos_lane(phi: f64) -> (f64, f64) {
+    let a = phi.abs();
+    let j = (a * FOUR_OVER_PI).trunc();
+    let y = j + (j - 2.0 * (j * 0.5).trunc());
+    let x = ((a - y * DP1) - y * DP2) - y * DP3;
+    let z = x * x;
+    let s = x + x * z * poly(&SIN, z);
+    let c = 1.0 - 0.5 * z + z * z * poly(&COS, z);
+    // Quadrant q = (y/2) mod 4, as in `sin_cos`.
+    let m = y * 0.5;
+    let q = m - 4.0 * (m * 0.25).trunc();
+    let odd = q - 2.0 * (q * 0.5).trunc() == 1.0;
+    let (sin, cos) = if odd { (c, s) } else { (s, c) };
+    let sin_neg = (q >= 2.0) != (phi < 0.0);
+    let cos_neg = q == 1.0 || q == 2.0;
+    (if sin_neg { -sin } else { sin }, if cos_neg { -cos } else { cos })
+}
+
 /// e^{iφ}.
 #[inline]
 pub fn phasor(phi: f64) -> Complex64 {
@@ -89,5 +112,27 @@ mod tests {
         // Absolute error; libm itself is correctly rounded to ~1 ulp.
         assert!(worst < 5e-16 * 2.0e5_f64.log2(), "worst {worst:e}");
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn lane_form_is_bit_identical() {
+        let mut x = -3.0e5_f64;
+        let mut n = 0;
+        while x < 3.0e5 {
+            for v in [x, x.next_up(), -x] {
+                let (a, b) = (sin_cos(v), sin_cos_lane(v));
+                assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "φ = {v:e}");
+                n += 1;
+            }
+            x += 0.318_309_886_1;
+        }
+        for k in -64..=64 {
+            let v = k as f64 * std::f64::consts::FRAC_PI_4;
+            for v in [v, v.next_up(), v.next_down()] {
+                let (a, b) = (sin_cos(v), sin_cos_lane(v));
+                assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "φ = {v:e}");
+            }
+        }
+        assert!(n > 5_000_000);
     }
 }

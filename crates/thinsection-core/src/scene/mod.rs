@@ -22,6 +22,7 @@ pub mod mineral;
 pub mod specimen;
 pub mod stack;
 mod grain_pixels;
+pub mod oblique;
 mod tracing;
 
 pub use tracing::SceneTracer;

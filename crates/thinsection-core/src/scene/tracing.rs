@@ -1,6 +1,7 @@
 //! Tracing a scene's rays: the stack tracer behind [`Scene::trace`] and
 //! [`Scene::intensity`], and the exact reuse of normal-incidence traces (orthoscopy).
 
+use super::oblique::{self, Batch, Lanes, BLOCK};
 use super::specimen::LocalCrystal;
 use super::stack::{self, Children, LayerMedium, Tracer, MAX_CHILDREN};
 use super::{Scene, NORMAL_REFERENCE_UM};
@@ -14,7 +15,17 @@ use nalgebra::{Matrix2, Matrix3};
 impl Scene {
     /// Per-thread tracing state for this scene.
     pub fn tracer(&self) -> SceneTracer {
-        SceneTracer { tracer: Tracer::new(self.layers.len()), normal_key: None, normal: Vec::new(), oblique_key: None, oblique: Vec::new() }
+        SceneTracer {
+            tracer: Tracer::new(self.layers.len()),
+            normal_key: None,
+            normal: Vec::new(),
+            oblique_key: None,
+            oblique: Vec::new(),
+            batch_key: None,
+            batch: None,
+            lanes: Lanes::new(),
+            simd: oblique::level(2),
+        }
     }
 
     /// Traces a film ray at wavelength sample `wl`. Leaves the children in
@@ -49,6 +60,10 @@ impl Scene {
     pub fn intensity(&self, ray: &FilmRay, wl: usize, st: &mut SceneTracer) -> Result<f64> {
         let local = self.specimen_at(ray.x_um, ray.y_um);
         if ray.tangential.tau() != 0.0 {
+            let mut one = [0.0];
+            if self.batched(ray, local, wl, st, &mut one) {
+                return Ok(one[0]);
+            }
             self.trace_full(ray, local, wl, st)?;
             return Ok(self.polars.intensity(&st.tracer.children.total_jones()));
         }
@@ -64,7 +79,23 @@ impl Scene {
     pub fn add_spectrum(&self, ray: &FilmRay, st: &mut SceneTracer, weight: f64, out: &mut [f64]) -> Result<()> {
         let local = self.specimen_at(ray.x_um, ray.y_um);
         if ray.tangential.tau() != 0.0 {
-            for (wl, o) in out.iter_mut().enumerate() {
+            // The batched trace block by block; the general tracer from the first block
+            // it declines (each sample's value is added once).
+            let mut block = [0.0; BLOCK];
+            let mut start = 0;
+            let len = out.len();
+            while start < len {
+                let chunk = &mut out[start..(start + BLOCK).min(len)];
+                let values = &mut block[..chunk.len()];
+                if !self.batched(ray, local, start, st, values) {
+                    break;
+                }
+                for (o, v) in chunk.iter_mut().zip(values.iter()) {
+                    *o += weight * v;
+                }
+                start += chunk.len();
+            }
+            for (wl, o) in out.iter_mut().enumerate().skip(start) {
                 self.trace_full(ray, local, wl, st)?;
                 *o += weight * self.polars.intensity(&st.tracer.children.total_jones());
             }
@@ -156,6 +187,24 @@ impl Scene {
         Ok(())
     }
 
+    /// The batched oblique trace ([`super::oblique`]) of samples `lo..lo + out.len()`
+    /// into `out`; false when the stack or this ray needs the general tracer.
+    #[inline]
+    fn batched(&self, ray: &FilmRay, local: Option<LocalCrystal>, lo: usize, st: &mut SceneTracer, out: &mut [f64]) -> bool {
+        if st.simd == 255 {
+            return false;
+        }
+        let key = specimen_key(local);
+        if st.batch_key != Some(key) {
+            st.batch = Batch::build(self, local);
+            st.batch_key = Some(key);
+        }
+        match &st.batch {
+            Some(b) => b.intensities(&ray.tangential, local, lo, st.simd, &mut st.lanes, out),
+            None => false,
+        }
+    }
+
     fn trace_full(&self, ray: &FilmRay, local: Option<LocalCrystal>, wl: usize, st: &mut SceneTracer) -> Result<()> {
         // The media at `wl` depend only on the specimen crystal and its thickness: kept
         // per wavelength for the next ray through the same (every ray of a plate).
@@ -199,12 +248,27 @@ pub struct SceneTracer {
     oblique_key: Option<(SpecimenKey, u64)>,
     /// Per wavelength sample: the media of the last oblique ray, if filled for that key.
     oblique: Vec<(bool, Vec<LayerMedium>)>,
+    /// The specimen crystal of `batch` (the batched oblique trace; `None` inside: its
+    /// stack needs the general tracer), and its scratch lanes.
+    batch_key: Option<SpecimenKey>,
+    batch: Option<Batch>,
+    lanes: Box<Lanes>,
+    /// The batched trace's instruction set ([`oblique::level`]).
+    simd: u8,
 }
 
 impl SceneTracer {
     /// The stack tracer (its media and children are overwritten by the next trace).
     pub(super) fn stack_tracer(&mut self) -> &mut Tracer {
         &mut self.tracer
+    }
+
+    /// Limits the batched oblique trace to an instruction set (0 portable, 1 AVX2, 2
+    /// AVX-512, the default; 255: the general tracer alone): for tests that check every
+    /// copy gives the same bits, and the batched trace against the general one.
+    #[doc(hidden)]
+    pub fn limit_simd(&mut self, limit: u8) {
+        self.simd = if limit == 255 { limit } else { oblique::level(limit) };
     }
 
     /// Children of the last traced ray.
@@ -215,7 +279,7 @@ impl SceneTracer {
 
 /// Specimen crystal (material index, principal axes) a normal-incidence trace went
 /// through; `None` where the ray met no crystal.
-type SpecimenKey = Option<(usize, Matrix3<f64>)>;
+pub(super) type SpecimenKey = Option<(usize, Matrix3<f64>)>;
 
 fn specimen_key(local: Option<LocalCrystal>) -> SpecimenKey {
     local.filter(|l| l.thickness_um > 0.0).map(|l| (l.material, l.frame))

@@ -1,0 +1,812 @@
+//! The batched oblique trace (issue 14): all wavelength samples of one oblique ray at
+//! once, for the stacks of conoscopy — isotropic layers around at most one crystal,
+//! colourless and optically inactive. The general tracer ([`super::stack`]) handles the
+//! others (absorbing or active crystals, several crystal layers, evanescent waves, a wave
+//! normal along a uniaxial optic axis), and any ray this path declines.
+//!
+//! A ray's geometry (τ, the plane of incidence) is shared by its wavelengths, so the
+//! work per wavelength is the closed-form algebra below, written as loops over blocks of
+//! [`BLOCK`] wavelength samples in structure-of-arrays form. They vectorize; x86-64
+//! builds dispatch at run time to AVX2 or AVX-512 copies of the same code. The
+//! operations are additions, multiplications, divisions and square roots, all correctly
+//! rounded, and the compiler contracts none of them into fused multiply-adds, so every
+//! copy gives the same bits: images do not depend on the machine's vector width.
+//!
+//! The algebra, in the frame of the plane of incidence (x along t, y along ŝ):
+//! - isotropic interfaces: Fresnel's amplitude coefficients for unit-|E| p and s waves,
+//!   t_s = 2q₁/(q₁ + q₂), t_p = 2n₁n₂q₁/(n₂²q₁ + n₁²q₂), q = √(n² − τ²) (Born & Wolf
+//!   §1.5.2), multiplied along the layers;
+//! - the crystal's modes: for a uniaxial crystal the closed forms of
+//!   [`crate::crystal`] (o: E ∥ k × ĉ; e: D ∥ k × (k × ĉ)), forward and backward, o and
+//!   e from one discriminant; for a biaxial one, the modes of [`crate::crystal::Medium::modes_both`];
+//! - the crystal's two interfaces: the boundary conditions of [`crate::interface`]
+//!   eliminated by hand to 2 × 2 real systems (the admittance of an isotropic medium's
+//!   p and s waves is diag-free in closed form).
+//!
+//! Mode fields need no flux normalisation: a mode basis scaled by any factors changes
+//! the transmission into that medium by their inverses and the transmission out of it
+//! by the factors, so every product from air to air — the Jones matrix of the stack —
+//! is the same; and both ends are air at one τ, where unit-|E| p and s waves carry the
+//! same flux. Each wavelength's intensity is then Σ_channels |ô·(J_o + J_e e^{iδ})·î|²
+//! with δ = k0 (q_e − q_o) d, as the general tracer sums its two children.
+
+// Lanes are indexed loops over structure-of-arrays: the form the compiler vectorizes.
+#![allow(clippy::needless_range_loop)]
+
+use super::specimen::LocalCrystal;
+use super::stack::LayerMedium;
+use super::Scene;
+use crate::crystal::{Medium, Tangential};
+use crate::phase::sin_cos_lane;
+use nalgebra::Vector3;
+
+/// Wavelength samples per block (the length of the structure-of-arrays lanes).
+pub(super) const BLOCK: usize = 32;
+
+/// Condition bound of the 2 × 2 boundary systems, |det|² > CONDITION² |col₀|² |col₁|²
+/// (the general solver's `well_conditioned`); rays below it take the general path.
+const CONDITION: f64 = 1e-9;
+/// |k × ĉ| / |k| at or below which a wave normal counts as along the optic axis (the
+/// crystal module's `DEGENERATE`): such rays take the general path.
+const DEGENERATE: f64 = 1e-9;
+
+/// The stack as this path sees it, per wavelength sample: built once per specimen crystal
+/// (per thread); `None` in the tracer when the stack is not of this kind.
+#[derive(Debug)]
+pub(super) struct Batch {
+    /// Refractive index per wavelength sample of each isotropic layer between the
+    /// source's air and the crystal (all layers when there is none), source side first.
+    before: Vec<Vec<f64>>,
+    /// Those between the crystal and the exit's air.
+    after: Vec<Vec<f64>>,
+    crystal: Option<Crystal>,
+    /// Wave number k0 = 2π/λ per wavelength sample, rad/µm.
+    k0: Vec<f64>,
+    /// Per channel: the input Jones vector (lab) and, per wavelength sample, the
+    /// detected row ôᵀ T_tube(λ) (lab; complex when the tube holds plates): re x, im x,
+    /// re y, im y.
+    inputs: Vec<[f64; 2]>,
+    outputs: Vec<[Vec<f64>; 4]>,
+}
+
+#[derive(Debug)]
+struct Crystal {
+    medium: CrystalMedium,
+    /// The layer's thickness (µm) unless it is the specimen (then the ray's).
+    thickness_um: f64,
+    specimen: bool,
+}
+
+#[derive(Debug)]
+enum CrystalMedium {
+    /// n_o, n_e per wavelength sample, the unit optic axis in the lab.
+    Uniaxial { n_o: Vec<f64>, n_e: Vec<f64>, axis: Vector3<f64> },
+    /// The medium per wavelength sample, and its ε (lab) as xx, xy, xz, yy, yz, zz.
+    Biaxial { media: Vec<Medium>, eps: [Vec<f64>; 6] },
+}
+
+/// Scratch lanes of one block (kept per thread: no allocation or clearing per ray).
+#[derive(Debug, Clone)]
+pub(super) struct Lanes {
+    n_prev: [f64; BLOCK],
+    q_prev: [f64; BLOCK],
+    num_p: [f64; BLOCK],
+    den_p: [f64; BLOCK],
+    num_s: [f64; BLOCK],
+    den_s: [f64; BLOCK],
+    /// Amplitude factors (p, s) of the isotropic layers before and after the crystal.
+    before_p: [f64; BLOCK],
+    before_s: [f64; BLOCK],
+    /// Index and q of the media either side of the crystal (a before, b after).
+    n_a: [f64; BLOCK],
+    q_a: [f64; BLOCK],
+    n_b: [f64; BLOCK],
+    q_b: [f64; BLOCK],
+    /// q of the crystal's two forward modes.
+    q: [[f64; BLOCK]; 2],
+    /// Tangential fields E_x, E_y, H̃_x, H̃_y (ray frame) of the forward modes 0, 1 and
+    /// the backward modes 0, 1: `field[4 * mode + component]`.
+    field: [[f64; BLOCK]; 16],
+    /// Entrance: adj(A) R (rows: crystal modes; columns: p, s), and det A.
+    entrance: [[f64; BLOCK]; 4],
+    det_in: [f64; BLOCK],
+    /// Exit: W (rows: p, s; columns: crystal modes), and det M.
+    exit: [[f64; BLOCK]; 4],
+    det_out: [f64; BLOCK],
+    intensity: [f64; BLOCK],
+    /// Biaxial samples the vectorized solve settled.
+    solved: [bool; BLOCK],
+}
+
+impl Lanes {
+    pub(super) fn new() -> Box<Lanes> {
+        let z = [0.0; BLOCK];
+        Box::new(Lanes {
+            n_prev: z,
+            q_prev: z,
+            num_p: z,
+            den_p: z,
+            num_s: z,
+            den_s: z,
+            before_p: z,
+            before_s: z,
+            n_a: z,
+            q_a: z,
+            n_b: z,
+            q_b: z,
+            q: [z; 2],
+            field: [z; 16],
+            entrance: [z; 4],
+            det_in: z,
+            exit: [z; 4],
+            det_out: z,
+            intensity: z,
+            solved: [false; BLOCK],
+        })
+    }
+}
+
+/// The instruction set the batched oblique trace uses on this machine.
+pub fn simd_level() -> &'static str {
+    match level(2) {
+        2 => "avx512",
+        1 => "avx2",
+        _ => "portable",
+    }
+}
+
+/// The highest instruction set this CPU has, up to `limit`: 0 portable, 1 AVX2, 2 AVX-512.
+pub(super) fn level(limit: u8) -> u8 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if limit >= 2 && is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq") && is_x86_feature_detected!("avx512vl") {
+            return 2;
+        }
+        if limit >= 1 && is_x86_feature_detected!("avx2") {
+            return 1;
+        }
+    }
+    let _ = limit;
+    0
+}
+
+impl Batch {
+    /// The batched form of the stack through `local`, or `None` when the stack is not of
+    /// this path's kind at some wavelength sample.
+    pub(super) fn build(scene: &Scene, local: Option<LocalCrystal>) -> Option<Batch> {
+        let l = scene.wavelengths_nm.len();
+        let mut media: Vec<LayerMedium> = Vec::new();
+        let (mut before, mut after): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (Vec::new(), Vec::new());
+        let mut crystal: Option<Crystal> = None;
+        for wl in 0..l {
+            scene.media_at(local, wl, &mut media);
+            let position = media.iter().position(|m| m.birefringent);
+            if media.iter().filter(|m| m.birefringent).count() > 1 {
+                return None;
+            }
+            let split = position.unwrap_or(media.len());
+            let isotropic = |m: &LayerMedium| match m.medium {
+                Medium::Isotropic { n } => Some(n),
+                _ => None,
+            };
+            if wl == 0 {
+                before = vec![vec![0.0; l]; split];
+                after = vec![vec![0.0; l]; media.len() - position.map_or(media.len(), |p| p + 1)];
+            }
+            for (dst, m) in before.iter_mut().zip(&media[..split]) {
+                dst[wl] = isotropic(m)?;
+            }
+            if let Some(p) = position {
+                for (dst, m) in after.iter_mut().zip(&media[p + 1..]) {
+                    dst[wl] = isotropic(m)?;
+                }
+                let m = &media[p];
+                if m.absorption.is_some() || m.gyration.is_some() {
+                    return None;
+                }
+                let c = crystal.get_or_insert_with(|| Crystal {
+                    medium: match m.medium {
+                        Medium::Uniaxial { axis, .. } => CrystalMedium::Uniaxial { n_o: vec![0.0; l], n_e: vec![0.0; l], axis },
+                        _ => CrystalMedium::Biaxial { media: Vec::with_capacity(l), eps: std::array::from_fn(|_| Vec::with_capacity(l)) },
+                    },
+                    thickness_um: m.thickness_um,
+                    specimen: m.specimen,
+                });
+                match (&mut c.medium, m.medium) {
+                    (CrystalMedium::Uniaxial { n_o, n_e, axis }, Medium::Uniaxial { n_o: o, n_e: e, axis: a }) if a == *axis => {
+                        n_o[wl] = o;
+                        n_e[wl] = e;
+                    }
+                    (CrystalMedium::Biaxial { media, eps }, Medium::Biaxial { eps: e }) => {
+                        media.push(m.medium);
+                        for (dst, v) in eps.iter_mut().zip([e[(0, 0)], e[(0, 1)], e[(0, 2)], e[(1, 1)], e[(1, 2)], e[(2, 2)]]) {
+                            dst.push(v);
+                        }
+                    }
+                    _ => return None,
+                }
+            }
+            if before.len() != split || (position.is_some() != crystal.is_some()) {
+                return None;
+            }
+        }
+        let k0 = scene.wavelengths_nm.iter().map(|&w| 2.0 * std::f64::consts::PI / (w * 1e-3)).collect();
+        let channels = scene.polars.channels();
+        let inputs = channels.iter().map(|c| [c.input.x, c.input.y]).collect();
+        let outputs = channels
+            .iter()
+            .map(|c| {
+                let mut o: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; l]);
+                for wl in 0..l {
+                    // ôᵀ T with T the tube's Jones matrix (identity without plates).
+                    let (x, y) = match scene.tube_children.get(wl) {
+                        Some(tube) => {
+                            let t = tube.total_jones();
+                            (t[(0, 0)] * c.output.x + t[(1, 0)] * c.output.y, t[(0, 1)] * c.output.x + t[(1, 1)] * c.output.y)
+                        }
+                        None => (c.output.x.into(), c.output.y.into()),
+                    };
+                    (o[0][wl], o[1][wl], o[2][wl], o[3][wl]) = (x.re, x.im, y.re, y.im);
+                }
+                o
+            })
+            .collect();
+        Some(Batch { before, after, crystal, k0, inputs, outputs })
+    }
+
+    /// Writes the intensity (relative to the unit unpolarized source) of the ray of
+    /// tangential vector `tan` at wavelength samples `lo..lo + out.len()` into `out`.
+    /// Returns false, `out` unspecified, when the ray needs the general tracer.
+    /// `simd`: the instruction set, from [`level`].
+    pub(super) fn intensities(&self, tan: &Tangential, local: Option<LocalCrystal>, lo: usize, simd: u8, lanes: &mut Lanes, out: &mut [f64]) -> bool {
+        let d = match &self.crystal {
+            Some(c) if c.specimen => local.map_or(0.0, |l| l.thickness_um),
+            Some(c) => c.thickness_um,
+            None => 0.0,
+        };
+        let ray = RayConsts::new(tan);
+        let mut start = 0;
+        while start < out.len() {
+            let m = (out.len() - start).min(BLOCK);
+            let dst = &mut out[start..start + m];
+            let ok = match simd {
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `level` checked that the CPU has these features.
+                2 => unsafe { block_avx512(self, &ray, d, lo + start, lanes, dst) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above.
+                1 => unsafe { block_avx2(self, &ray, d, lo + start, lanes, dst) },
+                _ => block(self, &ray, d, lo + start, lanes, dst),
+            };
+            if !ok {
+                return false;
+            }
+            start += m;
+        }
+        true
+    }
+}
+
+/// What a ray shares across its wavelengths.
+struct RayConsts {
+    tan: Tangential,
+    tau: f64,
+    tt: f64,
+    /// cos, sin of the plane of incidence's azimuth.
+    c: f64,
+    s: f64,
+    /// q in air, √(1 − τ²).
+    q_air: f64,
+}
+
+impl RayConsts {
+    fn new(tan: &Tangential) -> RayConsts {
+        let tau = tan.tau();
+        let (c, s) = tan.azimuth_cos_sin();
+        RayConsts { tan: *tan, tau, tt: tau * tau, c, s, q_air: (1.0 * 1.0 - tau * tau).sqrt() }
+    }
+
+    /// A lab vector's components in the ray frame (x along t, y along ŝ).
+    #[inline(always)]
+    fn to_ray(&self, x: f64, y: f64) -> (f64, f64) {
+        (self.c * x + self.s * y, -self.s * x + self.c * y)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_avx2(b: &Batch, ray: &RayConsts, d: f64, lo: usize, lanes: &mut Lanes, out: &mut [f64]) -> bool {
+    block(b, ray, d, lo, lanes, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+unsafe fn block_avx512(b: &Batch, ray: &RayConsts, d: f64, lo: usize, lanes: &mut Lanes, out: &mut [f64]) -> bool {
+    block(b, ray, d, lo, lanes, out)
+}
+
+/// One block: wavelength samples `lo..lo + out.len()` (at most [`BLOCK`]).
+#[inline(always)]
+fn block(b: &Batch, ray: &RayConsts, d: f64, lo: usize, lanes: &mut Lanes, out: &mut [f64]) -> bool {
+    let m = out.len().min(BLOCK);
+    let hi = lo + m;
+    let mut ok = true;
+    chain_start(lanes, m, ray.q_air);
+    for n in &b.before {
+        ok &= chain_layer(lanes, &n[lo..hi], ray.tt);
+    }
+    let Some(crystal) = &b.crystal else {
+        // Isotropic layers alone: J = diag(t_p, t_s) from air to air.
+        chain_layer_air(lanes, m, ray);
+        chain_close(lanes, m);
+        isotropic_intensity(b, ray, lo, lanes, m);
+        out[..m].copy_from_slice(&lanes.intensity[..m]);
+        return ok;
+    };
+    chain_close(lanes, m);
+    lanes.n_a[..m].copy_from_slice(&lanes.n_prev[..m]);
+    lanes.q_a[..m].copy_from_slice(&lanes.q_prev[..m]);
+    ok &= match &crystal.medium {
+        CrystalMedium::Uniaxial { n_o, n_e, axis } => uniaxial_modes(lanes, &n_o[lo..hi], &n_e[lo..hi], axis, ray),
+        CrystalMedium::Biaxial { media, eps } => biaxial_modes(lanes, &media[lo..hi], eps, lo, ray),
+    };
+    ok &= entrance(lanes, m);
+    // The medium after the crystal, then the layers after it, to air.
+    match b.after.first() {
+        Some(n) => ok &= set_medium(lanes, &n[lo..hi], ray.tt),
+        None => set_air(lanes, m, ray.q_air),
+    }
+    ok &= exit(lanes, m);
+    chain_start_at(lanes, m);
+    for n in b.after.iter().skip(1) {
+        ok &= chain_layer(lanes, &n[lo..hi], ray.tt);
+    }
+    if !b.after.is_empty() {
+        chain_layer_air(lanes, m, ray);
+    }
+    crystal_intensity(b, ray, d, lo, lanes, m);
+    out[..m].copy_from_slice(&lanes.intensity[..m]);
+    ok
+}
+
+#[inline(always)]
+fn chain_start(l: &mut Lanes, m: usize, q_air: f64) {
+    for i in 0..m {
+        l.n_prev[i] = 1.0;
+        l.q_prev[i] = q_air;
+        l.num_p[i] = 1.0;
+        l.den_p[i] = 1.0;
+        l.num_s[i] = 1.0;
+        l.den_s[i] = 1.0;
+    }
+}
+
+/// The chain after the crystal starts at the medium after it (left in n_prev, q_prev by
+/// [`set_medium`]).
+#[inline(always)]
+fn chain_start_at(l: &mut Lanes, m: usize) {
+    for i in 0..m {
+        l.num_p[i] = 1.0;
+        l.den_p[i] = 1.0;
+        l.num_s[i] = 1.0;
+        l.den_s[i] = 1.0;
+    }
+}
+
+/// The interface from the current medium into isotropic index `n` (per sample).
+/// False if the wave is evanescent in it.
+#[inline(always)]
+fn chain_layer(l: &mut Lanes, n: &[f64], tt: f64) -> bool {
+    let m = n.len().min(BLOCK);
+    let mut ok = true;
+    for i in 0..m {
+        let n2 = n[i] * n[i];
+        let q2 = n2 - tt;
+        ok &= q2 > 0.0;
+        let q = q2.max(0.0).sqrt();
+        interface(l, i, n[i], n2, q);
+    }
+    ok
+}
+
+/// The interface into the exit's air.
+#[inline(always)]
+fn chain_layer_air(l: &mut Lanes, m: usize, ray: &RayConsts) {
+    for i in 0..m {
+        interface(l, i, 1.0, 1.0 * 1.0, ray.q_air);
+    }
+}
+
+/// t_s = 2q₁/(q₁ + q₂), t_p = 2n₁n₂q₁/(n₂²q₁ + n₁²q₂) into (n, q), numerators and
+/// denominators multiplied apart (one division per chain).
+#[inline(always)]
+fn interface(l: &mut Lanes, i: usize, n: f64, n2: f64, q: f64) {
+    let (n1, q1) = (l.n_prev[i], l.q_prev[i]);
+    l.num_s[i] *= 2.0 * q1;
+    l.den_s[i] *= q1 + q;
+    l.num_p[i] *= 2.0 * n1 * n * q1;
+    l.den_p[i] *= n2 * q1 + n1 * n1 * q;
+    l.n_prev[i] = n;
+    l.q_prev[i] = q;
+}
+
+#[inline(always)]
+fn chain_close(l: &mut Lanes, m: usize) {
+    for i in 0..m {
+        l.before_p[i] = l.num_p[i] / l.den_p[i];
+        l.before_s[i] = l.num_s[i] / l.den_s[i];
+    }
+}
+
+/// The current medium becomes isotropic index `n` (no interface): the medium after the
+/// crystal.
+#[inline(always)]
+fn set_medium(l: &mut Lanes, n: &[f64], tt: f64) -> bool {
+    let m = n.len().min(BLOCK);
+    let mut ok = true;
+    for i in 0..m {
+        let q2 = n[i] * n[i] - tt;
+        ok &= q2 > 0.0;
+        l.n_prev[i] = n[i];
+        l.q_prev[i] = q2.max(0.0).sqrt();
+    }
+    ok
+}
+
+#[inline(always)]
+fn set_air(l: &mut Lanes, m: usize, q_air: f64) {
+    for i in 0..m {
+        l.n_prev[i] = 1.0;
+        l.q_prev[i] = q_air;
+    }
+}
+
+/// Uniaxial modes in the ray frame, t = (τ, 0, 0), optic axis a (unit): o, e forward
+/// and backward. o: E = k × a, q = ±√(n_o² − τ²). e: q from ε_zz q² + 2ε_zt q + (ε_tt −
+/// n_o²n_e²) = 0, D ∥ k × (k × a) = k (k·a) − a (k·k), E ∝ n_o² ε⁻¹ D = D − a (a·D)(n_e² −
+/// n_o²)/n_e². H̃ = k × E. False where a wave is evanescent or a wave normal lies along
+/// the optic axis.
+#[inline(always)]
+fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, ray: &RayConsts) -> bool {
+    let m = n_o.len().min(n_e.len()).min(BLOCK);
+    let (a1, a2) = ray.to_ray(axis.x, axis.y);
+    let a3 = axis.z;
+    let (tau, tt) = (ray.tau, ray.tt);
+    let ta = tau * a1;
+    let mut ok = true;
+    for i in 0..m {
+        let (no2, ne2) = (n_o[i] * n_o[i], n_e[i] * n_e[i]);
+        let q2 = no2 - tt;
+        let de = ne2 - no2;
+        let e_zz = no2 + de * a3 * a3;
+        let e_zt = de * a3 * ta;
+        let e_tt = no2 * tt + de * ta * ta;
+        let disc = e_zt * e_zt - e_zz * (e_tt - no2 * ne2);
+        ok &= q2 > 0.0 && disc > 0.0;
+        let qo = q2.max(0.0).sqrt();
+        let root = disc.max(0.0).sqrt();
+        let (qf, qb) = ((root - e_zt) / e_zz, (-root - e_zt) / e_zz);
+        // o forward: k = (τ, 0, q_o).
+        let (ex, ey, ez) = (-qo * a2, qo * a1 - tau * a3, tau * a2);
+        ok &= ex * ex + ey * ey + ez * ez > DEGENERATE * DEGENERATE * (tt + qo * qo);
+        l.q[0][i] = qo;
+        l.field[0][i] = ex;
+        l.field[1][i] = ey;
+        l.field[2][i] = -qo * ey;
+        l.field[3][i] = qo * ex - tau * ez;
+        // o backward: k = (τ, 0, −q_o).
+        let (ex, ey, ez) = (qo * a2, -qo * a1 - tau * a3, tau * a2);
+        l.field[8][i] = ex;
+        l.field[9][i] = ey;
+        l.field[10][i] = qo * ey;
+        l.field[11][i] = -qo * ex - tau * ez;
+        let r = de / ne2;
+        for (q, base) in [(qf, 4), (qb, 12)] {
+            let ka = ta + q * a3;
+            let kk = tt + q * q;
+            let (dx, dy, dz) = (tau * ka - a1 * kk, -a2 * kk, q * ka - a3 * kk);
+            let f = (a1 * dx + a2 * dy + a3 * dz) * r;
+            let (ex, ey, ez) = (dx - a1 * f, dy - a2 * f, dz - a3 * f);
+            l.field[base][i] = ex;
+            l.field[base + 1][i] = ey;
+            l.field[base + 2][i] = -q * ey;
+            l.field[base + 3][i] = q * ex - tau * ez;
+        }
+        l.q[1][i] = qf;
+    }
+    ok
+}
+
+/// Biaxial modes in the ray frame: the roots of the quartic det(ε + kkᵀ − |k|²I) = 0, k =
+/// (τ, 0, q), whose coefficients are, with A = ε_xx, B = ε_yy − τ², C = ε_zz − τ²,
+///   q⁴: ε_zz;  q³: 2τε_xz;  q²: ε_xz² + ε_yz² − AC − BC − Bτ²;  q¹: 2τ(ε_xy ε_yz − Bε_xz);
+///   q⁰: A(BC − ε_yz²) − ε_xy²C + 2ε_xy ε_yz ε_xz − Bε_xz²,
+/// found from the crystal module's Fresnel-equation estimates by [`NEWTON_STEPS`]
+/// Newton steps, each root on its own, the last at rounding level (≤ 1e-13 relative); fields from the largest cross product of two rows of
+/// the singular matrix. A sample whose roots do not converge, lie within 1e-4 of each
+/// other (an optic axis), or do not split into two forward and two backward waves by
+/// their energy flow is solved by [`Medium::modes_both`] instead (the same modes).
+#[inline(always)]
+fn biaxial_modes(l: &mut Lanes, media: &[Medium], eps: &[Vec<f64>; 6], lo: usize, ray: &RayConsts) -> bool {
+    let m = media.len().min(BLOCK);
+    let (c, s) = (ray.c, ray.s);
+    let (xi, tt) = (ray.tau, ray.tt);
+    let [exx, exy, exz, eyy, eyz, ezz] = eps;
+    let (exx, exy, exz, eyy, eyz, ezz) = (&exx[lo..lo + m], &exy[lo..lo + m], &exz[lo..lo + m], &eyy[lo..lo + m], &eyz[lo..lo + m], &ezz[lo..lo + m]);
+    for i in 0..m {
+        // ε in the ray frame (x along t): Rᵀ ε R, R the rotation about z by the azimuth.
+        let e = Eps {
+            e00: c * c * exx[i] + 2.0 * c * s * exy[i] + s * s * eyy[i],
+            e01: -c * s * exx[i] + (c * c - s * s) * exy[i] + c * s * eyy[i],
+            e11: s * s * exx[i] - 2.0 * c * s * exy[i] + c * c * eyy[i],
+            e02: c * exz[i] + s * eyz[i],
+            e12: -s * exz[i] + c * eyz[i],
+            e22: ezz[i],
+        };
+        let (e00, e01, e02, e11, e12, e22) = (e.e00, e.e01, e.e02, e.e11, e.e12, e.e22);
+        // The quartic.
+        let (a, b, cc) = (e00, e11 - tt, e22 - tt);
+        let p = [
+            a * (b * cc - e12 * e12) - e01 * e01 * cc + 2.0 * e01 * e12 * e02 - b * e02 * e02,
+            2.0 * xi * (e01 * e12 - b * e02),
+            e02 * e02 + e12 * e12 - a * cc - b * cc - b * tt,
+            2.0 * e02 * xi,
+            e22,
+        ];
+        // Fresnel-equation estimates (crate::crystal::fresnel_estimates).
+        let det = e00 * (e11 * e22 - e12 * e12) - e01 * (e01 * e22 - e12 * e02) + e02 * (e01 * e12 - e11 * e02);
+        let adj = [e11 * e22 - e12 * e12, e01 * e12 - e02 * e11, e00 * e11 - e01 * e01];
+        let tr_adj = adj[0] + (e00 * e22 - e02 * e02) + adj[2];
+        let start = (e00 + e11 + e22) / 3.0 - tt;
+        let mut ok = start > 0.0 && det > 0.0;
+        let qs = start.max(0.0).sqrt();
+        let norm = 1.0 / (tt + qs * qs).sqrt();
+        let (f0, f1, ok_f) = estimates(&e, &adj, tr_adj, det, xi * norm, qs * norm, tt);
+        ok &= ok_f;
+        // The forward roots by Newton's method, the last step at rounding level.
+        let mut fw = [f0, f1];
+        for _ in 0..NEWTON_STEPS - 1 {
+            fw = [newton(fw[0], &p).0, newton(fw[1], &p).0];
+        }
+        let ([f0, s0], [f1, s1]) = (newton(fw[0], &p).into(), newton(fw[1], &p).into());
+        ok &= s0 <= 1e-13 && s1 <= 1e-13;
+        let (f0, f1) = (f0.min(f1), f0.max(f1));
+        // The backward roots: the quotient b₂q² + b₁q + b₀ of p by (q − f₀)(q − f₁). They
+        // enter only the exit's reflection (no phase), where rounding of the deflation
+        // is immaterial.
+        let (sum, prod) = (f0 + f1, f0 * f1);
+        let b2 = p[4];
+        let b1 = p[3] + sum * b2;
+        let b0 = p[2] + sum * b1 - prod * b2;
+        let disc = b1 * b1 - 4.0 * b2 * b0;
+        ok &= disc > 0.0;
+        let root = disc.max(0.0).sqrt();
+        let (r0, r1) = ((-b1 - root) / (2.0 * b2), (-b1 + root) / (2.0 * b2));
+        ok &= f1 - f0 > NEAR_DOUBLE * (1.0 + f0.abs()) && r1 - r0 > NEAR_DOUBLE * (1.0 + r1.abs()) && r1 < f0;
+        let ev = [r0, r1, f0, f1];
+        // Fields: forward modes 0, 1 are roots 2, 3; backward modes roots 0, 1.
+        ok &= field(l, 0, i, &e, xi, tt, ev[2], true);
+        ok &= field(l, 1, i, &e, xi, tt, ev[3], true);
+        ok &= field(l, 2, i, &e, xi, tt, ev[0], false);
+        ok &= field(l, 3, i, &e, xi, tt, ev[1], false);
+        l.q[0][i] = ev[2];
+        l.q[1][i] = ev[3];
+        l.solved[i] = ok;
+    }
+    // Samples the vectorized solve did not settle: the crystal module's solver.
+    for i in 0..m {
+        if l.solved[i] {
+            continue;
+        }
+        let [fwd, bwd] = media[i].modes_both(&ray.tan);
+        for (j, mode) in fwd.iter().chain(&bwd).enumerate() {
+            if !mode.propagating {
+                return false;
+            }
+            let (ex, ey) = ray.to_ray(mode.e.x.re, mode.e.y.re);
+            let (hx, hy) = ray.to_ray(mode.h.x.re, mode.h.y.re);
+            l.field[4 * j][i] = ex;
+            l.field[4 * j + 1][i] = ey;
+            l.field[4 * j + 2][i] = hx;
+            l.field[4 * j + 3][i] = hy;
+        }
+        l.q[0][i] = fwd[0].q.re;
+        l.q[1][i] = fwd[1].q.re;
+    }
+    true
+}
+
+/// ε in the ray frame (symmetric).
+struct Eps {
+    e00: f64,
+    e01: f64,
+    e02: f64,
+    e11: f64,
+    e12: f64,
+    e22: f64,
+}
+
+/// The two estimates |q| (crate::crystal::fresnel_estimates) for the wave normal
+/// (sx, 0, sz): Fresnel's equation (ŝᵀεŝ) n⁴ − (tr adj ε − ŝᵀ (adj ε) ŝ) n² + det ε = 0,
+/// q² = n² − τ². `adj`: its xx, xz, zz entries. False if a wave would be evanescent.
+#[inline(always)]
+fn estimates(e: &Eps, adj: &[f64; 3], tr_adj: f64, det: f64, sx: f64, sz: f64, tt: f64) -> (f64, f64, bool) {
+    let aa = sx * sx * e.e00 + 2.0 * sx * sz * e.e02 + sz * sz * e.e22;
+    let bb = tr_adj - (sx * sx * adj[0] + 2.0 * sx * sz * adj[1] + sz * sz * adj[2]);
+    let disc = (bb * bb - 4.0 * aa * det).max(0.0).sqrt();
+    let (q2a, q2b) = ((bb - disc) / (2.0 * aa) - tt, (bb + disc) / (2.0 * aa) - tt);
+    (q2a.max(0.0).sqrt(), q2b.max(0.0).sqrt(), q2a > 0.0 && q2b > 0.0)
+}
+
+#[inline(always)]
+fn quartic(p: &[f64; 5], z: f64) -> (f64, f64) {
+    let f = (((p[4] * z + p[3]) * z + p[2]) * z + p[1]) * z + p[0];
+    let df = ((4.0 * p[4] * z + 3.0 * p[3]) * z + 2.0 * p[2]) * z + p[1];
+    (f, df)
+}
+
+/// A Newton step: the new root, and the step relative to it (infinite if undefined).
+#[inline(always)]
+fn newton(z: f64, p: &[f64; 5]) -> (f64, f64) {
+    let (f, df) = quartic(p, z);
+    let step = f / df;
+    let finite = step.abs() < f64::INFINITY;
+    (z - if finite { step } else { 0.0 }, if finite { step.abs() / (1.0 + z.abs()) } else { f64::INFINITY })
+}
+
+/// Mode `slot`'s field for root q: the largest cross product of two rows of ε + kkᵀ −
+/// |k|²I (crate::crystal::null_vector_real), H̃ = k × E. False if the matrix is not of
+/// rank 2 or the energy flows the wrong way.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn field(l: &mut Lanes, slot: usize, i: usize, e: &Eps, xi: f64, tt: f64, q: f64, forward: bool) -> bool {
+    let r0 = (e.e00 - q * q, e.e01, e.e02 + xi * q);
+    let r1 = (e.e01, e.e11 - tt - q * q, e.e12);
+    let r2 = (e.e02 + xi * q, e.e12, e.e22 - tt);
+    let cross = |u: (f64, f64, f64), v: (f64, f64, f64)| (u.1 * v.2 - u.2 * v.1, u.2 * v.0 - u.0 * v.2, u.0 * v.1 - u.1 * v.0);
+    let n2 = |u: (f64, f64, f64)| u.0 * u.0 + u.1 * u.1 + u.2 * u.2;
+    let (c01, c12, c20) = (cross(r0, r1), cross(r1, r2), cross(r2, r0));
+    let best = if n2(c12) > n2(c01) { c12 } else { c01 };
+    let best = if n2(c20) > n2(best) { c20 } else { best };
+    let scale = n2(r0) + n2(r1) + n2(r2);
+    let (ex, ey, ez) = best;
+    let (hx, hy) = (-q * ey, q * ex - xi * ez);
+    let flux = ex * hy - ey * hx;
+    l.field[4 * slot][i] = ex;
+    l.field[4 * slot + 1][i] = ey;
+    l.field[4 * slot + 2][i] = hx;
+    l.field[4 * slot + 3][i] = hy;
+    n2(best) > 1e-12 * scale * scale && if forward { flux > 0.0 } else { flux < 0.0 }
+}
+
+/// Newton steps of the vectorized biaxial solve from the Fresnel-equation estimates
+/// (error ~ (n_γ − n_α)²; convergence is quadratic with the roots' separation): the
+/// last must be at rounding level.
+const NEWTON_STEPS: usize = 4;
+
+/// Relative root separation below which a sample goes to the crystal module's solver
+/// (its `NEAR_DOUBLE`: an optic axis's nearly double pair).
+const NEAR_DOUBLE: f64 = 1e-4;
+
+/// Isotropic medium (n_a, q_a) into the crystal's forward modes. With unit-|E| p and s
+/// waves, the reflected waves' admittance is Y = [[0, q], [−n²/q, 0]], and (Y T_E − T_H) t
+/// = Y E_i − H_i (crate::interface) becomes, its second row times −q,
+/// A t = R: A = [[q E_y,j − H_x,j], [n² E_x,j + q H_y,j]], R = [[0, 2q], [2nq, 0]].
+/// Kept: adj(A) R / (2q) and det A (the factors 2q / det A are common to both modes).
+#[inline(always)]
+fn entrance(l: &mut Lanes, m: usize) -> bool {
+    let mut ok = true;
+    for i in 0..m {
+        let (n, q) = (l.n_a[i], l.q_a[i]);
+        let a00 = q * l.field[1][i] - l.field[2][i];
+        let a10 = n * n * l.field[0][i] + q * l.field[3][i];
+        let a01 = q * l.field[5][i] - l.field[6][i];
+        let a11 = n * n * l.field[4][i] + q * l.field[7][i];
+        let det = a00 * a11 - a01 * a10;
+        ok &= det * det > CONDITION * CONDITION * (a00 * a00 + a10 * a10) * (a01 * a01 + a11 * a11);
+        l.entrance[0][i] = -n * a01; // mode 0 from p
+        l.entrance[1][i] = a11; // mode 0 from s
+        l.entrance[2][i] = n * a00; // mode 1 from p
+        l.entrance[3][i] = -a10; // mode 1 from s
+        l.det_in[i] = det;
+    }
+    ok
+}
+
+/// The crystal's forward modes into the isotropic medium (n_b, q_b) in n_prev, q_prev.
+/// Its forward waves have H_∥ = Z E_∥, q Z = [[0, −q²], [n², 0]]; the crystal's backward
+/// modes B take the reflection r: (q B_H − qZ B_E) r = qZ E_i − q H_i, and the
+/// transmitted field is E_i + B_E r, t_p = (n/q) E_x, t_s = E_y. Kept: W = E_i det M +
+/// B_E adj(M) rhs (rows x, y; columns the crystal's modes) and det M.
+#[inline(always)]
+fn exit(l: &mut Lanes, m: usize) -> bool {
+    let mut ok = true;
+    for i in 0..m {
+        let (n, q) = (l.n_prev[i], l.q_prev[i]);
+        let (n2, q2) = (n * n, q * q);
+        let f = |k: usize| l.field[k][i];
+        // M (columns: backward modes 0, 1).
+        let m00 = q * f(10) + q2 * f(9);
+        let m10 = q * f(11) - n2 * f(8);
+        let m01 = q * f(14) + q2 * f(13);
+        let m11 = q * f(15) - n2 * f(12);
+        let det = m00 * m11 - m01 * m10;
+        ok &= det * det > CONDITION * CONDITION * (m00 * m00 + m10 * m10) * (m01 * m01 + m11 * m11);
+        // rhs (columns: incident forward modes 0, 1).
+        let r00 = -q2 * f(1) - q * f(2);
+        let r10 = n2 * f(0) - q * f(3);
+        let r01 = -q2 * f(5) - q * f(6);
+        let r11 = n2 * f(4) - q * f(7);
+        // adj(M) rhs.
+        let s00 = m11 * r00 - m01 * r10;
+        let s10 = -m10 * r00 + m00 * r10;
+        let s01 = m11 * r01 - m01 * r11;
+        let s11 = -m10 * r01 + m00 * r11;
+        // W = E_i det + B_E (adj(M) rhs).
+        l.exit[0][i] = f(0) * det + f(8) * s00 + f(12) * s10;
+        l.exit[1][i] = f(4) * det + f(8) * s01 + f(12) * s11;
+        l.exit[2][i] = f(1) * det + f(9) * s00 + f(13) * s10;
+        l.exit[3][i] = f(5) * det + f(9) * s01 + f(13) * s11;
+        l.det_out[i] = det;
+        l.n_b[i] = n;
+        l.q_b[i] = q;
+    }
+    ok
+}
+
+/// Σ_channels |ô·(J_0 + J_1 e^{iδ})·î|², J_j = diag(after) X_j ⊗ N_j diag(before).
+#[inline(always)]
+fn crystal_intensity(b: &Batch, ray: &RayConsts, d: f64, lo: usize, l: &mut Lanes, m: usize) {
+    let k0 = &b.k0[lo..lo + m];
+    for i in 0..m {
+        // After the crystal: α_p = P_p n_b, α_s = P_s q_b (the common 1/(q_b det M) below).
+        l.num_p[i] = l.num_p[i] / l.den_p[i] * l.n_b[i];
+        l.num_s[i] = l.num_s[i] / l.den_s[i] * l.q_b[i];
+        l.intensity[i] = 0.0;
+    }
+    for (input, output) in b.inputs.iter().zip(&b.outputs) {
+        let (ip, is) = ray.to_ray(input[0], input[1]);
+        let (oxr, oxi, oyr, oyi) = (&output[0][lo..lo + m], &output[1][lo..lo + m], &output[2][lo..lo + m], &output[3][lo..lo + m]);
+        for i in 0..m {
+            let (wpr, wsr) = ray.to_ray(oxr[i], oyr[i]);
+            let (wpi, wsi) = ray.to_ray(oxi[i], oyi[i]);
+            let (ap, as_) = (l.num_p[i], l.num_s[i]);
+            let (bp, bs) = (l.before_p[i] * ip, l.before_s[i] * is);
+            let v0 = l.entrance[0][i] * bp + l.entrance[1][i] * bs;
+            let v1 = l.entrance[2][i] * bp + l.entrance[3][i] * bs;
+            let (xp0, xs0, xp1, xs1) = (ap * l.exit[0][i], as_ * l.exit[2][i], ap * l.exit[1][i], as_ * l.exit[3][i]);
+            let (u0r, u0i) = (wpr * xp0 + wsr * xs0, wpi * xp0 + wsi * xs0);
+            let (u1r, u1i) = (wpr * xp1 + wsr * xs1, wpi * xp1 + wsi * xs1);
+            let phase = k0[i] * l.q[1][i] * d - k0[i] * l.q[0][i] * d;
+            let (sn, cs) = sin_cos_lane(phase);
+            let (br, bi) = (u1r * v1, u1i * v1);
+            let re = u0r * v0 + br * cs - bi * sn;
+            let im = u0i * v0 + br * sn + bi * cs;
+            l.intensity[i] += re * re + im * im;
+        }
+    }
+    for i in 0..m {
+        // 2 q_a / (det A · q_b det M), squared.
+        let scale = 2.0 * l.q_a[i] / (l.det_in[i] * l.q_b[i] * l.det_out[i]);
+        l.intensity[i] *= scale * scale;
+    }
+}
+
+/// Isotropic stack: Σ_channels |ô·diag(t_p, t_s)·î|².
+#[inline(always)]
+fn isotropic_intensity(b: &Batch, ray: &RayConsts, lo: usize, l: &mut Lanes, m: usize) {
+    for i in 0..m {
+        l.intensity[i] = 0.0;
+    }
+    for (input, output) in b.inputs.iter().zip(&b.outputs) {
+        let (ip, is) = ray.to_ray(input[0], input[1]);
+        let (oxr, oxi, oyr, oyi) = (&output[0][lo..lo + m], &output[1][lo..lo + m], &output[2][lo..lo + m], &output[3][lo..lo + m]);
+        for i in 0..m {
+            let (wpr, wsr) = ray.to_ray(oxr[i], oyr[i]);
+            let (wpi, wsi) = ray.to_ray(oxi[i], oyi[i]);
+            let (p, s) = (l.before_p[i] * ip, l.before_s[i] * is);
+            let (re, im) = (wpr * p + wsr * s, wpi * p + wsi * s);
+            l.intensity[i] += re * re + im * im;
+        }
+    }
+}
