@@ -5,6 +5,11 @@
 //!   (`Medium::modes_reference`), over random crystals, orientations and tangential
 //!   vectors, optic axes included;
 //! - the Fresnel transmittances built on them;
+//! - the batched oblique trace (`scene::oblique`: every wavelength of a ray at once)
+//!   against the general stack tracer, ray by ray, over random crystals (uniaxial,
+//!   biaxial, absorbing, optically active, none), orientations, thicknesses, polars,
+//!   tube plates and on-stage plates, and its instruction-set copies against each other
+//!   bit for bit;
 //! - conoscopic renders (biaxial, absorbing, optically active) bit for bit the same on
 //!   1 and 2 threads and for any pass schedule.
 
@@ -12,7 +17,8 @@ mod common;
 use common::*;
 use nalgebra::Matrix3;
 use proptest::prelude::*;
-use thinsection_core::camera::ConoscopeModel;
+use thinsection_core::camera::{ConoscopeModel, FilmRay};
+use thinsection_core::scene::specimen::AxisOrientation;
 use thinsection_core::crystal::{Medium, Mode, Propagation, Tangential};
 use thinsection_core::integrator::{Method, Renderer};
 use thinsection_core::interface::transmission;
@@ -181,5 +187,143 @@ fn oblique_images_do_not_depend_on_the_pass_schedule() {
             let many = render_with(&[500, 7, 1_234, 50]);
             assert!(one.data == many.data, "{name} {method:?} depends on the pass schedule");
         }
+    }
+}
+
+/// The stack of a random conoscopic scene for the batched-trace comparison: the paper's
+/// mount around `mineral` (or nothing), polars `polars` (0 crossed, 1 parallel, 2
+/// analyzer out, 3 polarizer out, 4 both out), a tube plate and/or an on-stage plate.
+fn batched_scene(mineral: Option<&str>, thickness_um: f64, angles: (f64, f64, f64), polars: usize, tube: bool, on_stage: bool) -> Scene {
+    let (a, b, c) = angles;
+    let layer = mineral.map(|m| {
+        let frame = rotation(a, b, c);
+        LayerSpec::Specimen {
+            name: String::new(),
+            material: m.into(),
+            axis: Default::default(),
+            frame: Some(std::array::from_fn(|i| [frame[(0, i)], frame[(1, i)], frame[(2, i)]])),
+            shape: Shape::Plate { thickness_um },
+        }
+    });
+    let mut layers = mount(layer);
+    let quartz = |on_stage| LayerSpec::Crystal { name: String::new(), material: "quartz".into(), thickness_um: 25.0, axis: AxisOrientation { azimuth_deg: 30.0, plunge_deg: 0.0 }, on_stage };
+    if on_stage {
+        layers.push(quartz(true));
+    }
+    if tube {
+        layers.push(quartz(false));
+    }
+    let mut spec = cono(layers, WavelengthGrid::new(380.0, 780.0, 41).unwrap(), 8, 8, ConoscopeModel::Microscope, 0.9);
+    (spec.polarizer_deg, spec.analyzer_deg) = [(Some(0.0), Some(90.0)), (Some(10.0), Some(10.0)), (Some(0.0), None), (None, Some(90.0)), (None, None)][polars];
+    Scene::new(spec).unwrap()
+}
+
+/// Crystals for the comparison: colourless uniaxial (calcite, strongly birefringent;
+/// corundum), biaxial (muscovite, forsterite, aragonite: Δn 0.04 to 0.16), absorbing
+/// (tourmaline, biotite) and optically active (quartz) ones — the last three the batched
+/// trace declines — and none.
+const BATCHED_MINERALS: [Option<&str>; 9] = [
+    Some("calcite"),
+    Some("corundum"),
+    Some("muscovite"),
+    Some("forsterite"),
+    Some("aragonite"),
+    Some("tourmaline"),
+    Some("biotite"),
+    Some("quartz"),
+    None,
+];
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    /// The batched oblique trace equals the general tracer at every wavelength sample:
+    /// to 1e-12 of the unit source for isotropic and uniaxial stacks (rounding of
+    /// different but equivalent algebra), and for biaxial crystals to 1e-12 plus the
+    /// phase rounding k0·d·|Δq| of roots polished differently, |Δq| ≲ 1e-15 / s for
+    /// two roots s apart (the conditioning of a nearly double root; the batched trace
+    /// leaves samples with s < 1e-4 to the crystal module's solver). Rays it declines
+    /// (absorbing, active, two crystals) are the general tracer's to the bit. Every
+    /// instruction-set copy gives the same bits.
+    #[test]
+    fn batched_oblique_trace_equals_the_general_tracer(
+        which in 0usize..BATCHED_MINERALS.len(), thickness in 2.0f64..120.0,
+        a in 0.0f64..6.3, b in 0.0f64..3.2, c in 0.0f64..6.3,
+        polars in 0usize..5, tube in proptest::bool::ANY, on_stage in proptest::bool::weighted(0.15),
+        tau in 0.0f64..0.9, azimuth in 0.0f64..6.3,
+    ) {
+        let mineral = BATCHED_MINERALS[which];
+        let scene = batched_scene(mineral, thickness, (a, b, c), polars, tube, on_stage);
+        prop_assume!(tau > 0.0);
+        let ray = FilmRay { x_um: 0.0, y_um: 0.0, tangential: Tangential::new(tau, azimuth).unwrap() };
+        let l = scene.n_wavelengths();
+        let general = {
+            let mut st = scene.tracer();
+            st.limit_simd(255);
+            let mut out = vec![0.0; l];
+            scene.add_spectrum(&ray, &mut st, 1.0, &mut out).unwrap();
+            out
+        };
+        let batched: Vec<Vec<f64>> = (0..3u8)
+            .map(|level| {
+                let mut st = scene.tracer();
+                st.limit_simd(level);
+                let mut out = vec![0.0; l];
+                scene.add_spectrum(&ray, &mut st, 1.0, &mut out).unwrap();
+                out
+            })
+            .collect();
+        for other in &batched[1..] {
+            prop_assert!(other.iter().zip(&batched[0]).all(|(x, y)| x.to_bits() == y.to_bits()), "instruction sets differ");
+        }
+        // One wavelength at a time (the coherent estimator with one wavelength per ray).
+        let mut st = scene.tracer();
+        for (wl, &v) in batched[0].iter().enumerate() {
+            prop_assert_eq!(scene.intensity(&ray, wl, &mut st).unwrap().to_bits(), v.to_bits());
+        }
+        let declined = on_stage || matches!(mineral, Some("tourmaline" | "biotite" | "quartz"));
+        let local = scene.specimen_at(0.0, 0.0);
+        let mut media = Vec::new();
+        for (wl, (&x, &y)) in batched[0].iter().zip(&general).enumerate() {
+            prop_assert!(x.is_finite() && x >= 0.0);
+            if declined {
+                prop_assert_eq!(x.to_bits(), y.to_bits(), "declined stack differs at sample {}", wl);
+                continue;
+            }
+            scene.media_at(local, wl, &mut media);
+            let bound = match media.iter().find(|m| m.birefringent).map(|m| m.medium) {
+                Some(m @ Medium::Biaxial { .. }) => {
+                    let modes = m.modes(&ray.tangential, Propagation::Forward);
+                    let s = (modes[0].q - modes[1].q).norm();
+                    let k0 = 2.0 * std::f64::consts::PI / (scene.wavelengths_nm[wl] * 1e-3);
+                    1e-12 + k0 * thickness * 1e-15 / s
+                }
+                _ => 1e-12,
+            };
+            prop_assert!((x - y).abs() <= bound, "{:?} sample {}: batched {} general {} (bound {:e})", mineral, wl, x, y, bound);
+        }
+    }
+}
+
+/// The batched trace is taken where it should be: the uniaxial, biaxial and isotropic
+/// stacks of conoscopy give (slightly) different bits from the general tracer somewhere
+/// on a fan of rays, so the comparison above compares two computations.
+#[test]
+fn batched_oblique_trace_serves_colourless_stacks() {
+    for mineral in [Some("calcite"), Some("muscovite"), None] {
+        let scene = batched_scene(mineral, 30.0, (0.3, 0.7, 0.2), 0, false, false);
+        let mut differs = false;
+        for k in 1..40 {
+            let ray = FilmRay { x_um: 0.0, y_um: 0.0, tangential: Tangential::new(0.02 * k as f64, 0.37 * k as f64).unwrap() };
+            let run = |limit: u8| {
+                let mut st = scene.tracer();
+                st.limit_simd(limit);
+                let mut out = vec![0.0; scene.n_wavelengths()];
+                scene.add_spectrum(&ray, &mut st, 1.0, &mut out).unwrap();
+                out
+            };
+            differs |= run(255) != run(2);
+        }
+        assert!(differs, "{mineral:?}: the batched trace was never taken");
     }
 }
