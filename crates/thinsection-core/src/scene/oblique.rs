@@ -521,8 +521,9 @@ fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, 
 /// (τ, 0, q), whose coefficients are, with A = ε_xx, B = ε_yy − τ², C = ε_zz − τ²,
 ///   q⁴: ε_zz;  q³: 2τε_xz;  q²: ε_xz² + ε_yz² − AC − BC − Bτ²;  q¹: 2τ(ε_xy ε_yz − Bε_xz);
 ///   q⁰: A(BC − ε_yz²) − ε_xy²C + 2ε_xy ε_yz ε_xz − Bε_xz²,
-/// found from the crystal module's Fresnel-equation estimates by [`NEWTON_STEPS`]
-/// Newton steps, each root on its own, the last at rounding level (≤ 1e-13 relative); fields from the largest cross product of two rows of
+/// found from the crystal module's Fresnel-equation estimates by [`HALLEY_STEPS`]
+/// Halley steps and a Newton step at rounding level (≤ 1e-13 relative), each root on
+/// its own; fields from the largest cross product of two rows of
 /// the singular matrix. A sample whose roots do not converge, lie within 1e-4 of each
 /// other (an optic axis), or do not split into two forward and two backward waves by
 /// their energy flow is solved by [`Medium::modes_both`] instead (the same modes).
@@ -565,8 +566,8 @@ fn biaxial_modes(l: &mut Lanes, media: &[Medium], eps: &[Vec<f64>; 6], lo: usize
         ok &= ok_f;
         // The forward roots by Newton's method, the last step at rounding level.
         let mut fw = [f0, f1];
-        for _ in 0..NEWTON_STEPS - 1 {
-            fw = [newton(fw[0], &p).0, newton(fw[1], &p).0];
+        for _ in 0..HALLEY_STEPS {
+            fw = [halley(fw[0], &p), halley(fw[1], &p)];
         }
         let ([f0, s0], [f1, s1]) = (newton(fw[0], &p).into(), newton(fw[1], &p).into());
         ok &= s0 <= 1e-13 && s1 <= 1e-13;
@@ -645,6 +646,15 @@ fn quartic(p: &[f64; 5], z: f64) -> (f64, f64) {
     (f, df)
 }
 
+/// A Halley step z − 2ff′/(2f′² − ff″) (cubic convergence).
+#[inline(always)]
+fn halley(z: f64, p: &[f64; 5]) -> f64 {
+    let (f, df) = quartic(p, z);
+    let d2f = (12.0 * p[4] * z + 6.0 * p[3]) * z + 2.0 * p[2];
+    let step = 2.0 * f * df / (2.0 * df * df - f * d2f);
+    z - if step.abs() < f64::INFINITY { step } else { 0.0 }
+}
+
 /// A Newton step: the new root, and the step relative to it (infinite if undefined).
 #[inline(always)]
 fn newton(z: f64, p: &[f64; 5]) -> (f64, f64) {
@@ -679,10 +689,10 @@ fn field(l: &mut Lanes, slot: usize, i: usize, e: &Eps, xi: f64, tt: f64, q: f64
     n2(best) > 1e-12 * scale * scale && if forward { flux > 0.0 } else { flux < 0.0 }
 }
 
-/// Newton steps of the vectorized biaxial solve from the Fresnel-equation estimates
-/// (error ~ (n_γ − n_α)²; convergence is quadratic with the roots' separation): the
-/// last must be at rounding level.
-const NEWTON_STEPS: usize = 4;
+/// Halley steps of the vectorized biaxial solve from the Fresnel-equation estimates
+/// (error ~ (n_γ − n_α)², convergence cubic), before the Newton step that must be at
+/// rounding level.
+const HALLEY_STEPS: usize = 2;
 
 /// Relative root separation below which a sample goes to the crystal module's solver
 /// (its `NEAR_DOUBLE`: an optic axis's nearly double pair).
