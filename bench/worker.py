@@ -40,9 +40,14 @@ __all__ = ["render_once", "run_job"]
 MAP_PASS_RAYS = 1 << 20
 
 
-def render_once(scene, threads: int | None, pass_rays: int | None = None):
+def render_once(scene, threads: int | None, pass_rays: int | None = None, *, colour_only: bool = False):
     """Render the :class:`thinsection.Scene` to completion with its ``[render]``
     settings; returns (spectral image [H, W, L], wavelengths, info).
+
+    ``colour_only``: as ``thinsection.render(..., spectral=False)`` (what ``thinsection
+    render`` does without ``--spectral``): where the core keeps colour only (an
+    ``analytic`` rock) the image is its XYZ [H, W, 3] instead, and ``info["colour_only"]``
+    says whether it applied.
 
     ``info``: stats (the core's ``stats()``), and wall times of the construction
     (``construct_s``: scene preparation), the passes (``trace_s``), the image assembly
@@ -61,12 +66,17 @@ def render_once(scene, threads: int | None, pass_rays: int | None = None):
     cpu0 = time.process_time()
     t0 = time.perf_counter()
     r = _core.Renderer(scene_json, settings_json, threads)
+    if colour_only and settings["method"] == "analytic":  # as thinsection.render.RenderJob does
+        from thinsection import colour
+
+        wl = np.asarray(r.wavelengths_nm, dtype=float)
+        r.keep_colour_only(np.ascontiguousarray(colour.xyz_weights(wl, scene["illuminant"]), dtype=np.float64))
     t1 = time.perf_counter()
     passes = 0
     while r.run_pass(step) > 0:
         passes += 1
     t2 = time.perf_counter()
-    img = r.image()
+    img = r.colour() if r.colour_only else r.image()
     t3 = time.perf_counter()
     info = {
         "stats": dict(r.stats()),
@@ -77,6 +87,7 @@ def render_once(scene, threads: int | None, pass_rays: int | None = None):
         "cpu_s": time.process_time() - cpu0,
         "passes": passes,
         "pass_rays": None if step == 1 << 62 else step,
+        "colour_only": bool(r.colour_only),
     }
     return img, np.asarray(r.wavelengths_nm), info
 
