@@ -95,6 +95,11 @@ def _why_missed(t: dict, rep: dict) -> str:
         return (f"{what}, {t['required']:g}{'×' if i == 'conoscopy_cost' else ' s'} asked; every oblique ray × wavelength is"
                 " a full trace of the stack (modes and Fresnel coefficients at every interface), where a normal-incidence"
                 " λ-sample reuses one trace per wavelength" + (f"; other processes used {load:.1f} cores meanwhile" if load > 0.1 else ""))
+    if i in ("latency_rock_preview", "latency_rock_converged"):
+        rock = (rep.get("latency") or {}).get("rock") or {}
+        load = rock.get("other_cpu_cores") or 0.0
+        what = f"{t['value']:.2f} s" if t.get("value") else "not reached within the curves"
+        return (f"{what}, {t['required']:g} s asked" + (f"; other processes used {load:.1f} cores meanwhile" if load > 0.1 else ""))
     if i == "scaling":
         worst = [r for r in t.get("ratios", []) if r["speedup"] < 1.8]
         busy = [r for r in worst if r["other_cpu_cores"] > 0.1]
@@ -253,6 +258,8 @@ def _latency(lat: dict) -> list[str]:
                          conv + (f" **{'met' if met_c else 'missed'}**" if n == "2" else "")])
     L += _table(["scene", "film", "threads", "preview (coarse film, 1 ray/px)", "first full frame (1 ray/px)",
                  "converged (first render with mean ΔE00 < 1)"], rows)
+    if lat.get("rock"):
+        L += _latency_rock(lat["rock"])
     cost = lat.get("cost")
     if cost:
         t1 = min(cost["threads"])
@@ -272,6 +279,52 @@ def _latency(lat: dict) -> list[str]:
               f" before, {cost['loadavg_after'][0]:.2f} after).", ""]
         L += _table(["scene", "threads", "M λ-samples/s/core", f"cost per λ-sample × the wedge's ({t1} thread)",
                      "speedup 1 → 2 threads"], rows)
+    return L
+
+
+def _latency_rock(rk: dict) -> list[str]:
+    """The rock row of the latency section (bench/latency.py, measure_rock)."""
+    tg = rk["targets"]
+    la0, la1 = rk["loadavg_before"][0], rk["loadavg_after"][0]
+    side = rk["film"][0]
+    gen = rk["generation"]["wall_s"]
+
+    def conv(c: dict | None) -> str:
+        if not c:
+            return "not reached"
+        what = (f"analytic supersample {c['amount']}, {'colour only' if c['colour_only'] else 'spectral'}" if c["integrator"] == "analytic"
+                else f"coherent {c['amount'] // rk['lit_pixels']} rays/px, spectral")
+        return f"{c['wall_s'] * 1e3:.0f} ms ({what}, ΔE00 {c['delta_e00']['mean']:.2f})"
+
+    L = [f"**Orthoscopic rock**: `{rk['file']}`'s granite on a {side}² film over its {rk['field_of_view_um']:g} µm field"
+         f" (what `thinsection view` shows), grain map pixel {rk['pixel_um']:.4g} µm (that benchmark's grains),"
+         f" {rk['wavelengths']} wavelengths; other processes used {_f(rk.get('other_cpu_cores'), '.2f')} cores on average"
+         f" meanwhile, load average {la0:.2f} before, {la1:.2f} after. The frames are timed with the grain map already"
+         f" generated (a viewer with the scene open); generating it (reading the {side}² scene with another rock seed)"
+         f" takes {gen:.2f} s on all cores. Preview: the viewer's first level (analytic at pixel centres, 16 λ,"
+         " quarter-side film, spectral); first full frame: its second; converged: the first render from scratch with"
+         f" mean ΔE00 < 1 against the scene's own render (analytic supersample {rk['reference']['supersample']}, {rk['wavelengths']} λ), the fastest"
+         " of analytic on the spectral path (the viewer's) and on the colour-only path (`thinsection render` without"
+         " `--spectral`) and coherent; beside it the fastest on the spectral path. With generation: the viewer's first"
+         " preview of a just-opened scene (the map generated twice: for the view's film and the coarse level's), and"
+         " the converged render read and rendered as `thinsection render` does (without the process start-up)."
+         f" Targets on 2 cores: preview ≤ {tg['preview_s'] * 1e3:.0f} ms, converged ≤ {tg['converged_s']:g} s.", ""]
+    rows = []
+    for n, r in rk["threads"].items():
+        c = r.get("converged")
+        met_p = r["preview"]["wall_s"] <= tg["preview_s"]
+        met_c = bool(c) and c["wall_s"] <= tg["converged_s"]
+        cg = r.get("converged_with_generation")
+        rows.append([f"`{rk['file'].rsplit('/', 1)[-1].removesuffix('.toml')}` at {side}²", n,
+                     f"{r['preview']['wall_s'] * 1e3:.0f} ms ({r['preview']['film'][0]}², ΔE00"
+                     f" {r['preview']['delta_e00']['mean']:.2f})" + (f" **{'met' if met_p else 'missed'}**" if n == "2" else ""),
+                     f"{r['first_full_frame']['wall_s'] * 1e3:.0f} ms (ΔE00 {r['first_full_frame']['delta_e00']['mean']:.2f})",
+                     conv(c) + (f" **{'met' if met_c else 'missed'}**" if n == "2" else ""),
+                     conv((r.get("converged_by_path") or {}).get("spectral")),
+                     f"{r['preview_with_generation']['wall_s']:.2f} s / " + (f"{cg['wall_s']:.2f} s" if cg else "–")])
+    L += _table(["scene", "threads", "preview (viewer's coarse level)", "first full frame (viewer's second level)",
+                 "converged (first render with mean ΔE00 < 1)", "converged, spectral path (the viewer's)",
+                 "with generation: preview / converged"], rows)
     return L
 
 

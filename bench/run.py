@@ -20,7 +20,7 @@
   20 000 × 10 000 slide, the scheduler's overhead (:mod:`.slide`, issue 16; only with
   ``--only slide``);
 - with ``--only latency``: the time to a preview and to a converged 256² conoscopic
-  frame, and the cost of a conoscopic λ-sample against an orthoscopic one
+  frame and 512² orthoscopic rock, and the cost of a conoscopic λ-sample against an orthoscopic one
   (:mod:`.latency`, issue 14);
 
 then writes ``DIR/bench.json`` and regenerates ``BENCHMARKS.md`` (:mod:`.report`).
@@ -202,10 +202,14 @@ class PaperMetric:
         self.ref_xyz = EXPOSURE * _xyz(reference, wl)[self.mask]
 
     def __call__(self, img: np.ndarray) -> dict:
+        return self.of_xyz(_xyz(img, self.wl))
+
+    def of_xyz(self, xyz: np.ndarray) -> dict:
+        """The same for an image given as XYZ [H, W, 3] (a colour-only render, or one on
+        another wavelength grid converted by its own)."""
         from thinsection import colour as tc
 
-        xyz = EXPOSURE * _xyz(img, self.wl)[self.mask]
-        return _stats(tc.delta_e00_xyz(xyz, self.ref_xyz, "D65"))
+        return _stats(tc.delta_e00_xyz(EXPOSURE * xyz[self.mask], self.ref_xyz, "D65"))
 
 
 class StripMetric:
@@ -861,6 +865,29 @@ def evaluate_targets(rep: dict) -> list[dict]:
     else:
         t.update(met=None, measured="not measured (python -m bench --only latency)")
     out.append(t)
+    rock = lat.get("rock") or {}
+    r2 = (rock.get("threads") or {}).get("2")
+    side = (rock.get("film") or [lt.ROCK_SIZE])[0]
+    t = {"id": "latency_rock_preview", "target": f"a {side}² orthoscopic rock's preview ≤ {lt.PREVIEW_TARGET_S * 1e3:.0f} ms"
+         " on 2 cores", "required": lt.PREVIEW_TARGET_S}
+    if r2:
+        v = r2["preview"]["wall_s"]
+        t.update(value=v, met=v <= lt.PREVIEW_TARGET_S,
+                 measured=f"{v * 1e3:.0f} ms (the viewer's first level, {r2['preview']['film'][0]}²; the map generated;"
+                          f" {r2['preview_with_generation']['wall_s']:.2f} s in a just-opened scene)")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
+    t = {"id": "latency_rock_converged", "target": f"the converged {side}² orthoscopic rock (mean ΔE00 < 1)"
+         f" ≤ {lt.CONVERGED_TARGET_S:g} s on 2 cores", "required": lt.CONVERGED_TARGET_S}
+    if r2:
+        c = r2["converged"]
+        t.update(value=c["wall_s"] if c else None, met=bool(c) and c["wall_s"] <= lt.CONVERGED_TARGET_S,
+                 measured=(f"{c['wall_s'] * 1e3:.0f} ms ({c['integrator']} {c['amount']}"
+                           f"{', colour only' if c['colour_only'] else ', spectral'}; the map generated)") if c else "not reached")
+    else:
+        t.update(met=None, measured="not measured (python -m bench --only latency)")
+    out.append(t)
     cost = lat.get("cost") or {}
     ratio = (cost.get("cost_vs_wedge") or {}).get("fig5_vertical_vs_wedge")
     t = {"id": "conoscopy_cost", "target": f"a conoscopic λ-sample (Fig. 5) costs ≤ {lt.CONO_TARGET_RATIO:g}× an orthoscopic one (the wedge)",
@@ -946,6 +973,9 @@ def run_latency(cfg: Config, log: Callable[[str], None] = print) -> dict:
     size = 64 if cfg.quick else 256
     out = lt.measure(size=size, threads=threads, repeats=1 if cfg.quick else lt.REPEATS,
                      max_spp=4 if cfg.quick else 64, log=log)
+    out["rock"] = lt.measure_rock(size=64 if cfg.quick else lt.ROCK_SIZE, threads=threads,
+                                  field_um=250.0 if cfg.quick else None, repeats=1 if cfg.quick else lt.REPEATS,
+                                  max_spp=2 if cfg.quick else 16, log=log)
     out["cost"] = lt.cost(threads=tuple(sorted(threads)), rounds=1 if cfg.quick else 3,
                           target_s=0.05 if cfg.quick else 1.0, log=log)
     out["quick"] = cfg.quick

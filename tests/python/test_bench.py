@@ -123,7 +123,8 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     ids = [t["id"] for t in rep["targets"]]
     assert ids == ["throughput", "strip_time_to_quality", "fig5_convergence", "coherent_memory", "map_memory",
                    "scaling", "startup", "biaxial_cost", "rock_one_image", "rock_series", "slide_scaling",
-                   "viewer_drag", "viewer_conoscopic", "latency_preview", "latency_converged", "conoscopy_cost"]
+                   "viewer_drag", "viewer_conoscopic", "latency_preview", "latency_converged", "latency_rock_preview",
+                   "latency_rock_converged", "conoscopy_cost"]
     by_id = {t["id"]: t for t in rep["targets"]}
     assert by_id["throughput"]["met"] is None  # no Mitsuba, no ratio
     assert by_id["startup"]["met"] is None and "startup" not in rep
@@ -131,7 +132,8 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     assert by_id["viewer_drag"]["met"] is None and by_id["viewer_conoscopic"]["met"] is None and "viewer" not in rep
     assert by_id["rock_series"]["met"] is None and "rocks" not in rep  # Config() measures no rocks (rocks_rounds = 0)
     # Latency is measured only by --only latency.
-    assert all(by_id[i]["met"] is None for i in ("latency_preview", "latency_converged", "conoscopy_cost"))
+    assert all(by_id[i]["met"] is None for i in ("latency_preview", "latency_converged", "latency_rock_preview",
+                                                 "latency_rock_converged", "conoscopy_cost"))
     # Biaxial against uniaxial: every scene of a pair on the same film, every ratio
     # positive and finite (the values are the benchmark's business, not the test's).
     bx = rep["biaxial"]
@@ -248,8 +250,22 @@ def test_only_latency_replaces_that_section_and_keeps_the_rest(tmp_path, monkeyp
     assert lat["cost"]["cost_vs_wedge"]["fig5_vertical_vs_wedge"] > 1  # an oblique trace costs more
     ids = {t["id"]: t for t in rep["targets"]}
     assert ids["conoscopy_cost"]["met"] in (True, False) and ids["latency_preview"]["met"] in (True, False)
+    # The rock row (a 64² piece of the benchmark granite in --quick): the viewer's levels and the
+    # converged render on both paths, each from scratch.
+    rock = lat["rock"]
+    assert rock["film"] == [64, 64] and rock["pixel_um"] == pytest.approx(2000 / 1024)
+    r1 = rock["threads"]["1"]
+    assert r1["preview"]["film"] == [32, 32] and r1["preview"]["wavelengths"] == 16
+    assert r1["first_full_frame"]["wavelengths"] == 16 and r1["preview_with_generation"]["wall_s"] > 0
+    spectral, colour = r1["curve_analytic"][0], r1["curve_analytic_colour"][0]
+    assert not spectral["colour_only"] and colour["colour_only"]
+    # The colour-only path's XYZ is the spectral image's up to rounding: the same ΔE00.
+    assert colour["delta_e00"]["mean"] == pytest.approx(spectral["delta_e00"]["mean"], abs=1e-6)
+    assert r1["converged"] is not None and r1["converged"]["delta_e00"]["mean"] < 1
+    assert ids["latency_rock_preview"]["met"] in (True, False) and ids["latency_rock_converged"]["met"] in (True, False)
     text = md.read_text()
     assert "## Latency and the cost of oblique rays (issue 14)" in text and "`python -m bench --only latency --quick`" in text
+    assert "**Orthoscopic rock**" in text and "| `granite_1024` at 64² | 2 |" in text
 
 
 def test_startup_commands_are_the_issues():
