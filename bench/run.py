@@ -873,7 +873,7 @@ def evaluate_targets(rep: dict) -> list[dict]:
     if r2:
         v = r2["preview"]["wall_s"]
         t.update(value=v, met=v <= lt.PREVIEW_TARGET_S,
-                 measured=f"{v * 1e3:.0f} ms (the viewer's first level, {r2['preview']['film'][0]}²; the map generated;"
+                 measured=f"{v * 1e3:.0f} ms (the viewer's first level, {r2['preview']['film'][0]}²; the map already generated;"
                           f" {r2['preview_with_generation']['wall_s']:.2f} s in a just-opened scene)")
     else:
         t.update(met=None, measured="not measured (python -m bench --only latency)")
@@ -881,10 +881,13 @@ def evaluate_targets(rep: dict) -> list[dict]:
     t = {"id": "latency_rock_converged", "target": f"the converged {side}² orthoscopic rock (mean ΔE00 < 1)"
          f" ≤ {lt.CONVERGED_TARGET_S:g} s on 2 cores", "required": lt.CONVERGED_TARGET_S}
     if r2:
-        c = r2["converged"]
+        c, sp = r2["converged"], (r2.get("converged_by_path") or {}).get("spectral")
+        what = lambda c: (f"{c['integrator']} {'supersample ' if c['integrator'] == 'analytic' else ''}{c['amount']}"  # noqa: E731
+                          f"{', colour only' if c['colour_only'] else ', spectral'}")
         t.update(value=c["wall_s"] if c else None, met=bool(c) and c["wall_s"] <= lt.CONVERGED_TARGET_S,
-                 measured=(f"{c['wall_s'] * 1e3:.0f} ms ({c['integrator']} {c['amount']}"
-                           f"{', colour only' if c['colour_only'] else ', spectral'}; the map generated)") if c else "not reached")
+                 measured=(f"{c['wall_s'] * 1e3:.0f} ms ({what(c)}; the map already generated)"
+                           + (f"; with spectra, as the viewer renders: {sp['wall_s'] * 1e3:.0f} ms ({what(sp)})"
+                              if sp and sp != c else "")) if c else "not reached")
     else:
         t.update(met=None, measured="not measured (python -m bench --only latency)")
     out.append(t)
