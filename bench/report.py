@@ -92,9 +92,10 @@ def _why_missed(t: dict, rep: dict) -> str:
         what = {"latency_preview": f"{(t.get('value') or 0) * 1e3:.0f} ms at worst",
                 "latency_converged": (f"{t['value']:.2f} s at worst" if t.get("value") else "not reached within the curve"),
                 "conoscopy_cost": f"{t.get('value', 0):.1f}×"}[i]
-        return (f"{what}, {t['required']:g}{'×' if i == 'conoscopy_cost' else ' s'} asked; every oblique ray × wavelength is"
-                " a full trace of the stack (modes and Fresnel coefficients at every interface), where a normal-incidence"
-                " λ-sample reuses one trace per wavelength" + (f"; other processes used {load:.1f} cores meanwhile" if load > 0.1 else ""))
+        why = ("" if t.get("met") else "; an oblique λ-sample solves the modes and Fresnel coefficients of every"
+               " interface (batched over the ray's wavelengths), where a normal-incidence one reuses one trace per wavelength")
+        return (f"{what}, {t['required']:g}{'×' if i == 'conoscopy_cost' else ' s'} asked" + why
+                + (f"; other processes used {load:.1f} cores meanwhile" if load > 0.1 else ""))
     if i in ("latency_rock_preview", "latency_rock_converged"):
         rock = (rep.get("latency") or {}).get("rock") or {}
         load = rock.get("other_cpu_cores") or 0.0
@@ -111,8 +112,8 @@ def _why_missed(t: dict, rep: dict) -> str:
         s = rep.get("scenes", {}).get("fig5_vertical", {})
         tp = s.get("throughput", {}).get("coherent_all", {}).get("2", {})
         rate = tp.get("wavelength_samples_per_s")
-        return (f"{t.get('value', 0) / 2:.1f}× the 2 s asked; conoscopic rays are oblique, so every ray ×"
-                f" wavelength is a full trace of the stack ({(rate or 0) / 1e6:.2f} M λ-samples/s on 2 threads)")
+        return (f"{t.get('value', 0) / 2:.1f}× the 2 s asked; conoscopic rays are oblique: each solves the stack's modes"
+                f" and Fresnel coefficients at every wavelength ({(rate or 0) / 1e6:.2f} M λ-samples/s on 2 threads)")
     if i == "map_memory":
         meas = rep.get("scenes", {}).get("fig5_vertical", {}).get("map_memory", {}).get("measured", {})
         st = meas.get("stats") or {}
@@ -133,6 +134,12 @@ def _cono_rate(rep: dict) -> str:
     if a and b:
         return f" ({a / 1e6:.2f} M λ-samples/s/core on Fig. 5 against {b / 1e6:.1f} M on the wedge, one thread)"
     return ""
+
+
+def _reference_times(rep: dict) -> str:
+    parts = [f"{name} {s['reference']['wall_s']:.1f} s" for name, s in rep.get("scenes", {}).items()
+             if isinstance(s.get("reference"), dict) and s["reference"].get("wall_s")]
+    return f" (this run: {', '.join(parts)})" if parts else ""
 
 
 def _startup(st: dict) -> list[str]:
@@ -528,14 +535,18 @@ def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
         "- **Why coherent is fast in orthoscopy**: at normal incidence the Fresnel coefficients do not depend on the"
         " thickness, so the core traces the stack once per wavelength and every further ray costs one phasor per"
         " wavelength (`scene::tracing`). A Mitsuba path costs 4 null-surface hits and 3 occluded shadow rays for 4"
-        " wavelengths. Oblique (conoscopic) rays get no such reuse: every ray × wavelength is a full trace of the"
-        " stack" + _cono_rate(rep) + ", so `coherent` with all wavelengths is no cheaper per wavelength sample than"
-        " with one there; it wins on noise (no colour noise), not on cost.",
+        " wavelengths.",
+        "- **Why coherent is fast in conoscopy too**: an oblique ray gets no reuse across rays (its direction is its"
+        " own), but its wavelengths share its geometry. The core traces all of a ray's wavelength samples at once"
+        " (`scene::oblique`): closed-form isotropic and uniaxial algebra, a vectorized biaxial root solve, in blocks"
+        " of 32 wavelengths that run as AVX2 or AVX-512 code where the CPU has it (the same bits on every"
+        " instruction set)" + _cono_rate(rep) + ". Absorbing or optically active crystals, and stacks with more than"
+        " one crystal on the stage, take the general per-wavelength tracer.",
         "- **Time to quality on the strip** is dominated by fixed costs on both sides: about 1 ms for us (0.2 ms to"
         " construct the renderer; in its pass each worker's tracer first traces the stack once per wavelength), about 0.06 s of per-render overhead (kernel launch) for Mitsuba's LLVM"
         " variant. The ratio of the rays needed is the statistical part: 41 wavelengths per ray against 4.",
-        "- **The reference is not free**: `analytic` at supersample 32 takes seconds (wedge) to half a minute"
-        " (conoscopy) and is not counted in any time to quality.",
+        "- **The reference is not free**: `analytic` at supersample 32 takes seconds and is not counted in any time"
+        " to quality" + _reference_times(rep) + ".",
         "",
         "## How to run", "",
         "```sh",

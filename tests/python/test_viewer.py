@@ -14,6 +14,7 @@ from pathlib import Path
 from urllib.request import urlopen
 
 import pytest
+import tomli_w
 from websockets.sync.client import connect
 
 from thinsection.render import effective_scene
@@ -99,6 +100,26 @@ def test_levels_end_with_the_scene_itself() -> None:
     levels = [make() for make in v.levels(s)]
     assert levels[0]["film"]["width"] == 64 and levels[0]["wavelengths"]["samples"] == 16
     assert levels[-1].to_toml() == effective_scene(s).to_toml()
+
+
+def test_a_rock_keeps_its_map_at_the_coarse_level(tmp_path: Path) -> None:
+    """A generated rock without rock.pixel_um (its map pixel: the film's) keeps the full
+    film's map on the coarse film: 8 µm twin lamellae span two pixels of the 512² map
+    over 2 mm but would not of the 128² one, which the core refuses."""
+    from thinsection import render
+
+    doc = tomllib.loads((ROOT / "bench" / "scenes" / "granite_1024.toml").read_text())
+    doc["rock"].pop("pixel_um", None)
+    doc["film"].update(width=512, height=512)
+    path = tmp_path / "granite.toml"
+    path.write_text(tomli_w.dumps(doc))
+    v = Viewer(path)
+    s = v.scene({}, 512)
+    coarse = v.levels(s)[0]()
+    assert coarse["film"]["width"] == 128
+    assert coarse["rock"]["pixel_um"] == pytest.approx(2000 / 512)
+    img = render(coarse, spectral=False, progress=False)
+    assert img.srgb.shape[:2] == (128, 128)
 
 
 # --- the server over its WebSocket ---

@@ -174,7 +174,13 @@ class Viewer:
         quick = self._quick(scene)
         samples = quick["wavelengths"][2] if "wavelengths" in quick else scene["wavelengths"]["samples"]
         side = max(32, f["width"] // COARSE_DIVISOR)
-        out: list[Callable[[], Scene]] = [lambda: scene.replace(width=side, height=side, **quick)]
+        coarse = dict(quick)
+        rock = scene.to_dict().get("rock")
+        if isinstance(rock, dict) and "minerals" in rock and rock.get("pixel_um") is None:
+            # A generated rock keeps the full film's map (its pixel defaults to the film's):
+            # the coarse film shows the same grains, and lamellae or laths stay resolved.
+            coarse["rock"] = {"pixel_um": f["field_of_view_um"] / f["width"]}
+        out: list[Callable[[], Scene]] = [lambda: scene.replace(width=side, height=side, **coarse)]
         full_work = scene.lit_pixels * samples * (1.0 + 0.7 * len(scene["plate"]))
         if side < f["width"] and work(scene) > 2 * full_work:
             out.append(lambda: scene.replace(**quick))
