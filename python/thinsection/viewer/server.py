@@ -12,6 +12,11 @@ Protocol (JSON text from the page; JSON text or binary frames back):
   in the specimen's frame: the page turns it by that angle) and the sRGB bytes
   (height × width × 3, the renderer's ``Image.srgb``).
 
+A view's levels and Save need only colour: they render with ``RenderJob(scene,
+spectral=False)``, so a rock's analytic levels contract each grain's spectrum in the core
+and never build a spectral image (other scenes keep their spectra, as the renderer does).
+The stage basis keeps the spectral path.
+
 Once a view has converged, its stage basis is rendered in the idle time (a few quick
 renders, :mod:`thinsection.viewer.stage`); then a view that differs only in the stage
 angle gets a frame from the basis at once, checked by the schema for its stage angle
@@ -225,7 +230,7 @@ class _Page:
                 return False
             try:
                 lv = await asyncio.to_thread(make)
-                job = await asyncio.to_thread(RenderJob, lv)
+                job = await asyncio.to_thread(RenderJob, lv, False)
                 image = await self._passes(job, view, i, len(levels), final, t0, stop)
             except (ValueError, RuntimeError) as e:
                 await self.error(view.id, e)
@@ -296,7 +301,7 @@ class _Page:
         if self.final is not None and self.final[0] == toml:
             image = self.final[1]
         else:
-            job = await asyncio.to_thread(RenderJob, final_scene)
+            job = await asyncio.to_thread(RenderJob, final_scene, False)
             image = await self._passes(job, None, 0, 1, True, time.perf_counter())
             self.final = (toml, image)
         name = self.app.next_name()
