@@ -27,11 +27,11 @@ a viewer with the scene open does not generate it per frame):
   (what the viewer's last level and ``thinsection render`` compute);
 - **preview**: the viewer's first level (:meth:`thinsection.viewer.views.Viewer.levels`),
   ``analytic`` at pixel centres on a quarter-side film (128²) and 16 wavelengths, the
-  spectral path (the viewer keeps spectra); ΔE00 against the reference's block averages;
+  spectral path (an upper bound: the viewer renders its levels colour-only); ΔE00 against the reference's block averages;
 - **first full frame**: the viewer's second level, the same on the full film;
 - **converged**: the first render from scratch with mean ΔE00 < 1 against the reference:
-  ``analytic`` at supersample 1, 2, 4 on the spectral path (the viewer's) and on the
-  colour-only path (``render(..., spectral=False)``: ``thinsection render`` without
+  ``analytic`` at supersample 1, 2, 4 on the spectral path and on the
+  colour-only path (``render(..., spectral=False)``: the viewer's frames and ``thinsection render`` without
   ``--spectral``; each grain's spectrum contracted to XYZ in the core, no spectral image),
   ``coherent`` at 1, 2, 4, … rays per pixel; the fastest;
 - **with the rock's generation** (a scene just opened; other rock seeds, so that nothing is
@@ -89,10 +89,10 @@ DEFINITION = (
     f" Rock row: bench/scenes/{ROCK_SCENE}.toml's granite on a {ROCK_SIZE}² film over the same field (the viewer's"
     f" film), grain map pixel = field / {ROCK_MAP_SIDE} (that benchmark's grains), the map already generated (as in"
     " a viewer with the scene open); preview = the viewer's first level (analytic at pixel centres, 16 λ, film side"
-    " / 4, spectral path), first full frame = its second (the same at full size), converged = the first render from"
+    " / 4, spectral path: an upper bound, the viewer renders it colour-only), first full frame = its second (the same at full size), converged = the first render from"
     f" scratch with mean ΔE00 < 1 against the scene's own render (analytic supersample {REFERENCE_SS}, 81 λ): analytic"
-    f" at supersample {', '.join(map(str, ROCK_SS))} on the spectral path (the viewer's) and on the colour-only path"
-    " (thinsection render without --spectral), coherent at 1, 2, 4, … rays per pixel; the fastest. Beside them, with"
+    f" at supersample {', '.join(map(str, ROCK_SS))} on the spectral path and on the colour-only path"
+    " (the viewer's frames and thinsection render without --spectral), coherent at 1, 2, 4, … rays per pixel; the fastest. Beside them, with"
     " the rock's generation (other rock seeds): the generation alone, the viewer's first preview of a just-opened"
     " scene (two generations: the view's film and the coarse level's), and the converged render read and rendered."
     f" Targets on 2 cores: preview ≤ {PREVIEW_TARGET_S:g} s, converged ≤ {CONVERGED_TARGET_S:g} s"
@@ -301,7 +301,7 @@ def measure_rock(size: int = ROCK_SIZE, threads: Sequence[int] = (2, 1), *, fiel
                     break
             row[f"curve_{key}"] = curve
         c = row["converged"] = min(candidates, key=lambda c: c["wall_s"]) if candidates else None
-        # The fastest on each path: the viewer keeps spectra, thinsection render colour only.
+        # The fastest on each path (the viewer's frames and thinsection render are colour-only).
         row["converged_by_path"] = {
             path: min((x for x in candidates if x["colour_only"] == (path == "colour_only")), key=lambda c: c["wall_s"],
                       default=None) for path in ("spectral", "colour_only")}

@@ -311,7 +311,7 @@ def _latency_rock(rk: dict) -> list[str]:
          f" takes {gen:.2f} s on all cores. Preview: the viewer's first level (analytic at pixel centres, 16 λ,"
          " quarter-side film, spectral); first full frame: its second; converged: the first render from scratch with"
          f" mean ΔE00 < 1 against the scene's own render (analytic supersample {rk['reference']['supersample']}, {rk['wavelengths']} λ), the fastest"
-         " of analytic on the spectral path (the viewer's) and on the colour-only path (`thinsection render` without"
+         " of analytic on the spectral path and on the colour-only path (the viewer's frames and `thinsection render` without"
          " `--spectral`) and coherent; beside it the fastest on the spectral path. With generation: the viewer's first"
          " preview of a just-opened scene (the map generated twice: for the view's film and the coarse level's), and"
          " the converged render read and rendered as `thinsection render` does (without the process start-up)."
@@ -330,7 +330,7 @@ def _latency_rock(rk: dict) -> list[str]:
                      conv((r.get("converged_by_path") or {}).get("spectral")),
                      f"{r['preview_with_generation']['wall_s']:.2f} s / " + (f"{cg['wall_s']:.2f} s" if cg else "–")])
     L += _table(["scene", "threads", "preview (viewer's coarse level)", "first full frame (viewer's second level)",
-                 "converged (first render with mean ΔE00 < 1)", "converged, spectral path (the viewer's)",
+                 "converged (first render with mean ΔE00 < 1)", "converged, spectral path",
                  "with generation: preview / converged"], rows)
     return L
 

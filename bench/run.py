@@ -158,6 +158,11 @@ def _dirty(path: str) -> bool | None:
     return bool(out) if out is not None else None
 
 
+def _seconds(t: float) -> str:
+    """A duration for the targets table: ms below 0.1 s."""
+    return f"{t * 1e3:.1f} ms" if t < 0.1 else f"{t:.2f} s"
+
+
 def machine_info() -> dict:
     from thinsection import _core
 
@@ -690,7 +695,7 @@ def evaluate_targets(rep: dict) -> list[dict]:
          "required": 2.0}
     if tt and tt.get("time_s") is not None:
         t.update(value=tt["time_s"], rays=tt["rays"], met=tt["time_s"] <= 2.0,
-                 measured=f"{tt['time_s']:.2f} s ({tt['rays'] / max(1, _get(rep, 'scenes', 'fig5_vertical', 'lit_pixels')):.1f} rays per lit pixel; {tt['method']})")
+                 measured=f"{_seconds(tt['time_s'])} ({tt['rays'] / max(1, _get(rep, 'scenes', 'fig5_vertical', 'lit_pixels')):.1f} rays per lit pixel; {tt['method']})")
     elif tt:
         t.update(met=False, measured=f"not reached ({tt.get('method')}); extrapolated {tt.get('extrapolated_time_s')}")
     else:
@@ -886,7 +891,7 @@ def evaluate_targets(rep: dict) -> list[dict]:
                           f"{', colour only' if c['colour_only'] else ', spectral'}")
         t.update(value=c["wall_s"] if c else None, met=bool(c) and c["wall_s"] <= lt.CONVERGED_TARGET_S,
                  measured=(f"{c['wall_s'] * 1e3:.0f} ms ({what(c)}; the map already generated)"
-                           + (f"; with spectra, as the viewer renders: {sp['wall_s'] * 1e3:.0f} ms ({what(sp)})"
+                           + (f"; with spectra: {sp['wall_s'] * 1e3:.0f} ms ({what(sp)})"
                               if sp and sp != c else "")) if c else "not reached")
     else:
         t.update(met=None, measured="not measured (python -m bench --only latency)")
