@@ -77,8 +77,10 @@ def _why_missed(t: dict, rep: dict) -> str:
             if p.get("ratio") is not None:
                 notes.append(f"{what} costs {p['ratio']:.2f}× per λ-sample")
                 controls.append(p["ratio"])
-        why = ("; the extra cost is that of oblique rays through a biaxial crystal"
-               if len(controls) == 2 and max(controls) < 1.5 else "")
+        why = ("; the extra cost is that of oblique rays through a biaxial crystal" + (
+               ": per wavelength its quartic's roots (Fresnel-equation estimates, two Halley and one Newton step,"
+               " deflation) and four null-vector fields, where a uniaxial crystal has closed-form modes"
+               if not t.get("met") else "") if len(controls) == 2 and max(controls) < 1.5 else "")
         return f"{t.get('value', 0):.1f}× at worst, ≤ {t['required']:g}× asked" + ("; " + ", ".join(notes) if notes else "") + why
     if i == "slide_scaling":
         ctl = ((rep.get("slide") or {}).get("scaling") or {}).get("control") or {}

@@ -124,7 +124,7 @@ mod tests {
                 assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "φ = {v:e}");
                 n += 1;
             }
-            x += 0.318_309_886_1;
+            x += 0.297_531_864_2;
         }
         for k in -64..=64 {
             let v = k as f64 * std::f64::consts::FRAC_PI_4;

@@ -18,10 +18,13 @@
 //!   §1.5.2), multiplied along the layers;
 //! - the crystal's modes: for a uniaxial crystal the closed forms of
 //!   [`crate::crystal`] (o: E ∥ k × ĉ; e: D ∥ k × (k × ĉ)), forward and backward, o and
-//!   e from one discriminant; for a biaxial one, the modes of [`crate::crystal::Medium::modes_both`];
+//!   e from one discriminant; for a biaxial one, the quartic's forward roots by Halley
+//!   and Newton steps from the crystal module's Fresnel-equation estimates, its backward
+//!   roots by deflation, the fields as null vectors (a sample this does not settle, near
+//!   an optic axis, takes [`crate::crystal::Medium::modes_both`]);
 //! - the crystal's two interfaces: the boundary conditions of [`crate::interface`]
-//!   eliminated by hand to 2 × 2 real systems (the admittance of an isotropic medium's
-//!   p and s waves is diag-free in closed form).
+//!   eliminated by hand to 2 × 2 real systems (an isotropic medium's p and s waves have
+//!   a closed-form admittance, H_∥ = Y E_∥ with Y anti-diagonal).
 //!
 //! Mode fields need no flux normalisation: a mode basis scaled by any factors changes
 //! the transmission into that medium by their inverses and the transmission out of it
