@@ -542,8 +542,8 @@ def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
         " own), but its wavelengths share its geometry. The core traces all of a ray's wavelength samples at once"
         " (`scene::oblique`): closed-form isotropic and uniaxial algebra, a vectorized biaxial root solve, in blocks"
         " of 32 wavelengths that run as AVX2 or AVX-512 code where the CPU has it (the same bits on every"
-        " instruction set)" + _cono_rate(rep) + ". Absorbing or optically active crystals, and stacks with more than"
-        " one crystal on the stage, take the general per-wavelength tracer.",
+        " instruction set)" + _cono_rate(rep) + ". Absorbing (pleochroic) and optically active crystals (quartz) take it too; stacks with more"
+        " than one crystal in the converging cone take the general per-wavelength tracer.",
         "- **Time to quality on the strip** is dominated by fixed costs on both sides: about 1 ms for us (0.2 ms to"
         " construct the renderer; in its pass each worker's tracer first traces the stack once per wavelength), about 0.06 s of per-render overhead (kernel launch) for Mitsuba's LLVM"
         " variant. The ratio of the rays needed is the statistical part: 41 wavelengths per ray against 4.",

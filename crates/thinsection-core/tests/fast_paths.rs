@@ -9,7 +9,8 @@
 //!   against the general stack tracer, ray by ray, over random crystals (uniaxial,
 //!   biaxial, absorbing, optically active, none), orientations, thicknesses, polars,
 //!   tube plates and on-stage plates, and its instruction-set copies against each other
-//!   bit for bit;
+//!   bit for bit (absorbing and active crystals included; two crystals in the cone take
+//!   the general tracer);
 //! - conoscopic renders (biaxial, absorbing, optically active) bit for bit the same on
 //!   1 and 2 threads and for any pass schedule.
 
@@ -220,8 +221,7 @@ fn batched_scene(mineral: Option<&str>, thickness_um: f64, angles: (f64, f64, f6
 
 /// Crystals for the comparison: colourless uniaxial (calcite, strongly birefringent;
 /// corundum), biaxial (muscovite, forsterite, aragonite: Δn 0.04 to 0.16), absorbing
-/// (tourmaline, biotite) and optically active (quartz) ones — the last three the batched
-/// trace declines — and none.
+/// (tourmaline, uniaxial; biotite, biaxial) and optically active (quartz) ones, and none.
 const BATCHED_MINERALS: [Option<&str>; 9] = [
     Some("calcite"),
     Some("corundum"),
@@ -238,16 +238,16 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
 
     /// The batched oblique trace equals the general tracer at every wavelength sample:
-    /// to 1e-12 of the unit source for isotropic and uniaxial stacks (rounding of
-    /// different but equivalent algebra), and for biaxial crystals to 1e-12 plus the
-    /// phase rounding k0·d·|Δq| of roots polished differently, |Δq| ≲ 1e-15 / s for
+    /// to 1e-12 of the unit source plus the rounding of the phase k0·q·d (2e-16 of it,
+    /// q ≤ 2) for isotropic and uniaxial stacks (different but equivalent algebra), and
+    /// for biaxial crystals besides the phase error k0·d·|Δq| of roots polished differently, |Δq| ≲ 1e-15 / s for
     /// two roots s apart (the conditioning of a nearly double root; the batched trace
     /// leaves samples with s < 1e-4 to the crystal module's solver). Rays it declines
-    /// (absorbing, active, two crystals) are the general tracer's to the bit. Every
+    /// (two crystals in the cone) are the general tracer's to the bit. Every
     /// instruction-set copy gives the same bits.
     #[test]
     fn batched_oblique_trace_equals_the_general_tracer(
-        which in 0usize..BATCHED_MINERALS.len(), thickness in 2.0f64..120.0,
+        which in 0usize..BATCHED_MINERALS.len(), thickness in prop_oneof![2.0f64..120.0, 120.0f64..3000.0],
         a in 0.0f64..6.3, b in 0.0f64..3.2, c in 0.0f64..6.3,
         polars in 0usize..5, tube in proptest::bool::ANY, on_stage in proptest::bool::weighted(0.15),
         tau in 0.0f64..0.9, azimuth in 0.0f64..6.3,
@@ -281,7 +281,7 @@ proptest! {
         for (wl, &v) in batched[0].iter().enumerate() {
             prop_assert_eq!(scene.intensity(&ray, wl, &mut st).unwrap().to_bits(), v.to_bits());
         }
-        let declined = on_stage || matches!(mineral, Some("tourmaline" | "biotite" | "quartz"));
+        let declined = on_stage && mineral.is_some(); // two crystals in the cone
         let local = scene.specimen_at(0.0, 0.0);
         let mut media = Vec::new();
         for (wl, (&x, &y)) in batched[0].iter().zip(&general).enumerate() {
@@ -291,26 +291,29 @@ proptest! {
                 continue;
             }
             scene.media_at(local, wl, &mut media);
-            let bound = match media.iter().find(|m| m.birefringent).map(|m| m.medium) {
+            let k0 = 2.0 * std::f64::consts::PI / (scene.wavelengths_nm[wl] * 1e-3);
+            let crystal = media.iter().find(|m| m.birefringent);
+            let d = crystal.map_or(0.0, |m| m.thickness_um);
+            // The phase k0·q·d itself rounds to ~1e-16 of its size: 2e-16 of its largest (q ≤ 2).
+            let bound = 1e-12 + 2e-16 * k0 * 2.0 * d + match crystal.map(|m| m.medium) {
                 Some(m @ Medium::Biaxial { .. }) => {
                     let modes = m.modes(&ray.tangential, Propagation::Forward);
                     let s = (modes[0].q - modes[1].q).norm();
-                    let k0 = 2.0 * std::f64::consts::PI / (scene.wavelengths_nm[wl] * 1e-3);
-                    1e-12 + k0 * thickness * 1e-15 / s
+                    k0 * d * 1e-15 / s
                 }
-                _ => 1e-12,
+                _ => 0.0,
             };
             prop_assert!((x - y).abs() <= bound, "{:?} sample {}: batched {} general {} (bound {:e})", mineral, wl, x, y, bound);
         }
     }
 }
 
-/// The batched trace is taken where it should be: the uniaxial, biaxial and isotropic
-/// stacks of conoscopy give (slightly) different bits from the general tracer somewhere
+/// The batched trace is taken where it should be: the uniaxial, biaxial (colourless and
+/// pleochroic) and isotropic stacks of conoscopy give (slightly) different bits from the general tracer somewhere
 /// on a fan of rays, so the comparison above compares two computations.
 #[test]
 fn batched_oblique_trace_serves_colourless_stacks() {
-    for mineral in [Some("calcite"), Some("muscovite"), None] {
+    for mineral in [Some("calcite"), Some("muscovite"), Some("tourmaline"), Some("biotite"), Some("quartz"), None] {
         let scene = batched_scene(mineral, 30.0, (0.3, 0.7, 0.2), 0, false, false);
         let mut differs = false;
         for k in 1..40 {

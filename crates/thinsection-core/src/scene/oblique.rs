@@ -1,8 +1,10 @@
 //! The batched oblique trace (issue 14): all wavelength samples of one oblique ray at
 //! once, for the stacks of conoscopy — isotropic layers around at most one crystal,
-//! colourless and optically inactive. The general tracer ([`super::stack`]) handles the
-//! others (absorbing or active crystals, several crystal layers, evanescent waves, a wave
-//! normal along a uniaxial optic axis), and any ray this path declines.
+//! colourless, weakly absorbing or optically active (not both). The general tracer
+//! ([`super::stack`]) handles the others (absorbing and active crystals, several crystal
+//! layers, evanescent waves, a wave normal along a uniaxial optic axis), and any ray this
+//! path declines. Absorption and activity follow the general tracer's models
+//! (`absorption`, `activity` below).
 //!
 //! A ray's geometry (τ, the plane of incidence) is shared by its wavelengths, so the
 //! work per wavelength is the closed-form algebra below, written as loops over blocks of
@@ -75,6 +77,12 @@ pub(super) struct Batch {
 #[derive(Debug)]
 struct Crystal {
     medium: CrystalMedium,
+    /// The absorption tensor K (lab; xx, xy, xz, yy, yz, zz) per wavelength sample of a
+    /// pleochroic crystal (zero where it is colourless); `None` when colourless throughout.
+    absorption: Option<[Vec<f64>; 6]>,
+    /// The gyration tensor g (lab; the same six components) per wavelength sample of an
+    /// optically active crystal; `None` when inactive. Not together with `absorption`.
+    gyration: Option<[Vec<f64>; 6]>,
     /// The layer's thickness (µm) unless it is the specimen (then the ray's).
     thickness_um: f64,
     specimen: bool,
@@ -119,6 +127,16 @@ pub(super) struct Lanes {
     intensity: [f64; BLOCK],
     /// Biaxial samples the vectorized solve settled.
     solved: [bool; BLOCK],
+    /// D (any scale; ray frame) of the forward modes 0, 1: `dvec[3 * mode + component]`.
+    dvec: [[f64; BLOCK]; 6],
+    /// Amplitude factors exp(−decay·d) of the forward modes (absorbing crystals).
+    attenuation: [[f64; BLOCK]; 2],
+    /// E_z (ray frame) of the forward modes 0, 1.
+    ez: [[f64; BLOCK]; 2],
+    /// The crystal's propagation between its interfaces in the forward modes' basis:
+    /// linear modes (cos δ, sin δ, −, −) of their relative phase δ; an active crystal
+    /// (cos ρ, (h/r) sin ρ, U₀₁, U₁₀), see `activity`.
+    rot: [[f64; BLOCK]; 4],
 }
 
 impl Lanes {
@@ -145,6 +163,10 @@ impl Lanes {
             det_out: z,
             intensity: z,
             solved: [false; BLOCK],
+            dvec: [z; 6],
+            attenuation: [z; 2],
+            ez: [z; 2],
+            rot: [z; 4],
         })
     }
 }
@@ -204,17 +226,28 @@ impl Batch {
                     dst[wl] = isotropic(m)?;
                 }
                 let m = &media[p];
-                if m.absorption.is_some() || m.gyration.is_some() {
-                    return None;
-                }
+
                 let c = crystal.get_or_insert_with(|| Crystal {
                     medium: match m.medium {
                         Medium::Uniaxial { axis, .. } => CrystalMedium::Uniaxial { n_o: vec![0.0; l], n_e: vec![0.0; l], axis },
                         _ => CrystalMedium::Biaxial { media: Vec::with_capacity(l), eps: std::array::from_fn(|_| Vec::with_capacity(l)) },
                     },
+                    absorption: None,
+                    gyration: None,
                     thickness_um: m.thickness_um,
                     specimen: m.specimen,
                 });
+                for (tensor, value) in [(&mut c.absorption, m.absorption), (&mut c.gyration, m.gyration)] {
+                    if let Some(k) = value {
+                        let tensor = tensor.get_or_insert_with(|| std::array::from_fn(|_| vec![0.0; l]));
+                        for (dst, v) in tensor.iter_mut().zip([k[(0, 0)], k[(0, 1)], k[(0, 2)], k[(1, 1)], k[(1, 2)], k[(2, 2)]]) {
+                            dst[wl] = v;
+                        }
+                    }
+                }
+                if c.absorption.is_some() && c.gyration.is_some() {
+                    return None; // absorbing and active: the general tracer
+                }
                 match (&mut c.medium, m.medium) {
                     (CrystalMedium::Uniaxial { n_o, n_e, axis }, Medium::Uniaxial { n_o: o, n_e: e, axis: a }) if a == *axis => {
                         n_o[wl] = o;
@@ -367,7 +400,14 @@ fn block(b: &Batch, ray: &RayConsts, d: f64, lo: usize, lanes: &mut Lanes, out: 
     if !b.after.is_empty() {
         chain_layer_air(lanes, m, ray);
     }
-    crystal_intensity(b, ray, d, lo, lanes, m);
+    if let Some(k) = &crystal.absorption {
+        absorption(lanes, k, &b.k0[lo..hi], lo, ray, d);
+    }
+    match &crystal.gyration {
+        Some(g) => activity(lanes, g, &b.k0[lo..hi], lo, ray, d),
+        None => phase_difference(lanes, &b.k0[lo..hi], d),
+    }
+    crystal_intensity(b, ray, lo, crystal.absorption.is_some(), crystal.gyration.is_some(), lanes, m);
     out[..m].copy_from_slice(&lanes.intensity[..m]);
     ok
 }
@@ -493,6 +533,9 @@ fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, 
         let (ex, ey, ez) = (-qo * a2, qo * a1 - tau * a3, tau * a2);
         ok &= ex * ex + ey * ey + ez * ez > DEGENERATE * DEGENERATE * (tt + qo * qo);
         l.q[0][i] = qo;
+        // D_o = n_o² E_o (E_o ⟂ ĉ).
+        (l.dvec[0][i], l.dvec[1][i], l.dvec[2][i]) = (ex, ey, ez);
+        l.ez[0][i] = ez;
         l.field[0][i] = ex;
         l.field[1][i] = ey;
         l.field[2][i] = -qo * ey;
@@ -510,6 +553,10 @@ fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, 
             let (dx, dy, dz) = (tau * ka - a1 * kk, -a2 * kk, q * ka - a3 * kk);
             let f = (a1 * dx + a2 * dy + a3 * dz) * r;
             let (ex, ey, ez) = (dx - a1 * f, dy - a2 * f, dz - a3 * f);
+            if base == 4 {
+                (l.dvec[3][i], l.dvec[4][i], l.dvec[5][i]) = (dx, dy, dz);
+                l.ez[1][i] = ez;
+            }
             l.field[base][i] = ex;
             l.field[base + 1][i] = ey;
             l.field[base + 2][i] = -q * ey;
@@ -603,9 +650,16 @@ fn biaxial_modes(l: &mut Lanes, media: &[Medium], eps: &[Vec<f64>; 6], lo: usize
             continue;
         }
         let [fwd, bwd] = media[i].modes_both(&ray.tan);
+        let eps = media[i].dielectric_tensor();
         for (j, mode) in fwd.iter().chain(&bwd).enumerate() {
             if !mode.propagating {
                 return false;
+            }
+            if j < 2 {
+                l.ez[j][i] = mode.e.z.re;
+                let dl = eps * mode.e.map(|z| z.re);
+                let (dx, dy) = ray.to_ray(dl.x, dl.y);
+                (l.dvec[3 * j][i], l.dvec[3 * j + 1][i], l.dvec[3 * j + 2][i]) = (dx, dy, dl.z);
             }
             let (ex, ey) = ray.to_ray(mode.e.x.re, mode.e.y.re);
             let (hx, hy) = ray.to_ray(mode.h.x.re, mode.h.y.re);
@@ -683,6 +737,13 @@ fn field(l: &mut Lanes, slot: usize, i: usize, e: &Eps, xi: f64, tt: f64, q: f64
     let best = if n2(c20) > n2(best) { c20 } else { best };
     let scale = n2(r0) + n2(r1) + n2(r2);
     let (ex, ey, ez) = best;
+    if slot < 2 {
+        l.ez[slot][i] = ez;
+        // D = ε E.
+        l.dvec[3 * slot][i] = e.e00 * ex + e.e01 * ey + e.e02 * ez;
+        l.dvec[3 * slot + 1][i] = e.e01 * ex + e.e11 * ey + e.e12 * ez;
+        l.dvec[3 * slot + 2][i] = e.e02 * ex + e.e12 * ey + e.e22 * ez;
+    }
     let (hx, hy) = (-q * ey, q * ex - xi * ez);
     let flux = ex * hy - ey * hx;
     l.field[4 * slot][i] = ex;
@@ -767,10 +828,103 @@ fn exit(l: &mut Lanes, m: usize) -> bool {
     ok
 }
 
+/// Weak absorption (κ ≪ Δn), as the general tracer: each forward mode keeps its lossless
+/// field and is attenuated by the absorption of its vibration direction d̂ = D/|D|,
+/// κ_eff = d̂ᵀ K d̂; its amplitude falls as exp(−k0 κ_eff (n/q) d) through thickness d
+/// (Beer-Lambert exp(−4πκd/λ) in intensity at normal incidence). `k`: K in the lab.
+#[inline(always)]
+fn absorption(l: &mut Lanes, k: &[Vec<f64>; 6], k0: &[f64], lo: usize, ray: &RayConsts, d: f64) {
+    let m = k0.len().min(BLOCK);
+    let (c, s) = (ray.c, ray.s);
+    let [kxx, kxy, kxz, kyy, kyz, kzz] = k;
+    let (kxx, kxy, kxz, kyy, kyz, kzz) = (&kxx[lo..lo + m], &kxy[lo..lo + m], &kxz[lo..lo + m], &kyy[lo..lo + m], &kyz[lo..lo + m], &kzz[lo..lo + m]);
+    for i in 0..m {
+        // K in the ray frame, Rᵀ K R.
+        let k00 = c * c * kxx[i] + 2.0 * c * s * kxy[i] + s * s * kyy[i];
+        let k01 = -c * s * kxx[i] + (c * c - s * s) * kxy[i] + c * s * kyy[i];
+        let k11 = s * s * kxx[i] - 2.0 * c * s * kxy[i] + c * c * kyy[i];
+        let k02 = c * kxz[i] + s * kyz[i];
+        let k12 = -s * kxz[i] + c * kyz[i];
+        let k22 = kzz[i];
+        for j in 0..2 {
+            let (dx, dy, dz) = (l.dvec[3 * j][i], l.dvec[3 * j + 1][i], l.dvec[3 * j + 2][i]);
+            let kd = (k00 * dx + k01 * dy + k02 * dz) * dx + (k01 * dx + k11 * dy + k12 * dz) * dy + (k02 * dx + k12 * dy + k22 * dz) * dz;
+            let q = l.q[j][i];
+            let n = (ray.tt + q * q).sqrt();
+            let decay = k0[i] * (kd / (dx * dx + dy * dy + dz * dz)) * n / q.abs();
+            l.attenuation[j][i] = -decay * d;
+        }
+    }
+    for j in 0..2 {
+        for i in 0..m {
+            l.attenuation[j][i] = l.attenuation[j][i].exp();
+        }
+    }
+}
+
+/// cos δ, sin δ of the linear modes' relative phase δ = k0 q₁ d − k0 q₀ d.
+#[inline(always)]
+fn phase_difference(l: &mut Lanes, k0: &[f64], d: f64) {
+    let m = k0.len().min(BLOCK);
+    for i in 0..m {
+        let (sn, cs) = sin_cos_lane(k0[i] * l.q[1][i] * d - k0[i] * l.q[0][i] * d);
+        l.rot[0][i] = cs;
+        l.rot[1][i] = sn;
+    }
+}
+
+/// Optical activity, the general tracer's model (`stack::gyrotropic`): the linear modes a,
+/// b coupled by G = ŝᵀgŝ, ŝ the mean wave normal, with Q = [[q_a, iκc], [−iκc, q_b]] in
+/// flux-normalised amplitudes, κ = G/(q_a + q_b), c = ŝ·(ê_a × ê_b) of the unit transverse
+/// fields. Q = q̄ + rX, h = (q_a − q_b)/2, r = √(h² + κ²); the layer's propagation is then
+/// e^{ik0q̄d} (cos ρ I + i sin ρ X), ρ = k0 r d (its spectral projectors' sum). The global
+/// phase drops; in this path's unnormalised basis (mode fluxes f) the off-diagonal entries
+/// scale by √(f_b/f_a) and its inverse: U₀₁ = −(κc/r) sin ρ √(f_b/f_a), U₁₀ = (κc/r) sin ρ
+/// √(f_a/f_b).
+#[inline(always)]
+fn activity(l: &mut Lanes, g: &[Vec<f64>; 6], k0: &[f64], lo: usize, ray: &RayConsts, d: f64) {
+    let m = k0.len().min(BLOCK);
+    let (c, s, tau, tt) = (ray.c, ray.s, ray.tau, ray.tt);
+    let [gxx, gxy, gxz, gyy, gyz, gzz] = g;
+    let (gxx, gxy, gxz, gyy, gyz, gzz) = (&gxx[lo..lo + m], &gxy[lo..lo + m], &gxz[lo..lo + m], &gyy[lo..lo + m], &gyz[lo..lo + m], &gzz[lo..lo + m]);
+    for i in 0..m {
+        let (qa, qb) = (l.q[0][i], l.q[1][i]);
+        // Mean wave normal ŝ = (ŝ_a + ŝ_b)/|·| in the ray frame (y component 0), and in the lab.
+        let (na, nb) = (1.0 / (tt + qa * qa).sqrt(), 1.0 / (tt + qb * qb).sqrt());
+        let (sx, sz) = (tau * na + tau * nb, qa * na + qb * nb);
+        let norm = 1.0 / (sx * sx + sz * sz).sqrt();
+        let (sx, sz) = (sx * norm, sz * norm);
+        let (lx, ly) = (c * sx, s * sx);
+        let gyr = gxx[i] * lx * lx + gyy[i] * ly * ly + gzz[i] * sz * sz + 2.0 * (gxy[i] * lx * ly + gxz[i] * lx * sz + gyz[i] * ly * sz);
+        let kappa = gyr / (qa + qb);
+        // Unit transverse fields and c = ŝ·(ê_a × ê_b).
+        let transverse = |ex: f64, ey: f64, ez: f64| {
+            let p = sx * ex + sz * ez;
+            let (tx, ty, tz) = (ex - sx * p, ey, ez - sz * p);
+            let n = 1.0 / (tx * tx + ty * ty + tz * tz).sqrt();
+            (tx * n, ty * n, tz * n)
+        };
+        let (ax, ay, az) = transverse(l.field[0][i], l.field[1][i], l.ez[0][i]);
+        let (bx, by, bz) = transverse(l.field[4][i], l.field[5][i], l.ez[1][i]);
+        let cc = sx * (ay * bz - az * by) + sz * (ax * by - ay * bx);
+        let h = 0.5 * (qa - qb);
+        let r = (h * h + kappa * kappa).sqrt();
+        let (sn, cs) = sin_cos_lane(k0[i] * r * d);
+        let live = r > 0.0;
+        let (hr, kr) = if live { (h / r, kappa * cc / r) } else { (0.0, 0.0) };
+        let fa = l.field[0][i] * l.field[3][i] - l.field[1][i] * l.field[2][i];
+        let fb = l.field[4][i] * l.field[7][i] - l.field[5][i] * l.field[6][i];
+        let ratio = (fb / fa).abs().sqrt();
+        l.rot[0][i] = cs;
+        l.rot[1][i] = hr * sn;
+        l.rot[2][i] = -kr * sn * ratio;
+        l.rot[3][i] = kr * sn / ratio;
+    }
+}
+
 /// Σ_channels |ô·(J_0 + J_1 e^{iδ})·î|², J_j = diag(after) X_j ⊗ N_j diag(before).
 #[inline(always)]
-fn crystal_intensity(b: &Batch, ray: &RayConsts, d: f64, lo: usize, l: &mut Lanes, m: usize) {
-    let k0 = &b.k0[lo..lo + m];
+fn crystal_intensity(b: &Batch, ray: &RayConsts, lo: usize, absorbing: bool, active: bool, l: &mut Lanes, m: usize) {
     for i in 0..m {
         // After the crystal: α_p = P_p n_b, α_s = P_s q_b (the common 1/(q_b det M) below).
         l.num_p[i] = l.num_p[i] / l.den_p[i] * l.n_b[i];
@@ -785,16 +939,26 @@ fn crystal_intensity(b: &Batch, ray: &RayConsts, d: f64, lo: usize, l: &mut Lane
             let (wpi, wsi) = ray.to_ray(oxi[i], oyi[i]);
             let (ap, as_) = (l.num_p[i], l.num_s[i]);
             let (bp, bs) = (l.before_p[i] * ip, l.before_s[i] * is);
-            let v0 = l.entrance[0][i] * bp + l.entrance[1][i] * bs;
-            let v1 = l.entrance[2][i] * bp + l.entrance[3][i] * bs;
+            let mut v0 = l.entrance[0][i] * bp + l.entrance[1][i] * bs;
+            let mut v1 = l.entrance[2][i] * bp + l.entrance[3][i] * bs;
+            if absorbing {
+                v0 *= l.attenuation[0][i];
+                v1 *= l.attenuation[1][i];
+            }
             let (xp0, xs0, xp1, xs1) = (ap * l.exit[0][i], as_ * l.exit[2][i], ap * l.exit[1][i], as_ * l.exit[3][i]);
             let (u0r, u0i) = (wpr * xp0 + wsr * xs0, wpi * xp0 + wsi * xs0);
             let (u1r, u1i) = (wpr * xp1 + wsr * xs1, wpi * xp1 + wsi * xs1);
-            let phase = k0[i] * l.q[1][i] * d - k0[i] * l.q[0][i] * d;
-            let (sn, cs) = sin_cos_lane(phase);
-            let (br, bi) = (u1r * v1, u1i * v1);
-            let re = u0r * v0 + br * cs - bi * sn;
-            let im = u0i * v0 + br * sn + bi * cs;
+            let (re, im) = if active {
+                // a = u · U · v, U = [[cos ρ + i hs, U₀₁], [U₁₀, cos ρ − i hs]].
+                let (cs, hs, u01, u10) = (l.rot[0][i], l.rot[1][i], l.rot[2][i], l.rot[3][i]);
+                let (w0r, w0i) = (cs * v0 + u01 * v1, hs * v0);
+                let (w1r, w1i) = (u10 * v0 + cs * v1, -hs * v1);
+                (u0r * w0r - u0i * w0i + u1r * w1r - u1i * w1i, u0r * w0i + u0i * w0r + u1r * w1i + u1i * w1r)
+            } else {
+                let (cs, sn) = (l.rot[0][i], l.rot[1][i]);
+                let (br, bi) = (u1r * v1, u1i * v1);
+                (u0r * v0 + br * cs - bi * sn, u0i * v0 + br * sn + bi * cs)
+            };
             l.intensity[i] += re * re + im * im;
         }
     }
