@@ -383,7 +383,11 @@ fn block(b: &Batch, ray: &RayConsts, d: f64, lo: usize, lanes: &mut Lanes, out: 
     lanes.n_a[..m].copy_from_slice(&lanes.n_prev[..m]);
     lanes.q_a[..m].copy_from_slice(&lanes.q_prev[..m]);
     ok &= match &crystal.medium {
-        CrystalMedium::Uniaxial { n_o, n_e, axis } => uniaxial_modes(lanes, &n_o[lo..hi], &n_e[lo..hi], axis, ray),
+        // D and E_z are kept only where absorption or activity needs them.
+        CrystalMedium::Uniaxial { n_o, n_e, axis } if crystal.absorption.is_none() && crystal.gyration.is_none() => {
+            uniaxial_modes::<false>(lanes, &n_o[lo..hi], &n_e[lo..hi], axis, ray)
+        }
+        CrystalMedium::Uniaxial { n_o, n_e, axis } => uniaxial_modes::<true>(lanes, &n_o[lo..hi], &n_e[lo..hi], axis, ray),
         CrystalMedium::Biaxial { media, eps } => biaxial_modes(lanes, &media[lo..hi], eps, lo, ray),
     };
     ok &= entrance(lanes, m);
@@ -407,7 +411,13 @@ fn block(b: &Batch, ray: &RayConsts, d: f64, lo: usize, lanes: &mut Lanes, out: 
         Some(g) => activity(lanes, g, &b.k0[lo..hi], lo, ray, d),
         None => phase_difference(lanes, &b.k0[lo..hi], d),
     }
-    crystal_intensity(b, ray, lo, crystal.absorption.is_some(), crystal.gyration.is_some(), lanes, m);
+    // One copy per kind of crystal: no per-sample branch in the vectorized loop.
+    match (crystal.absorption.is_some(), crystal.gyration.is_some()) {
+        (false, false) => crystal_intensity::<false, false>(b, ray, lo, lanes, m),
+        (true, false) => crystal_intensity::<true, false>(b, ray, lo, lanes, m),
+        (false, true) => crystal_intensity::<false, true>(b, ray, lo, lanes, m),
+        (true, true) => crystal_intensity::<true, true>(b, ray, lo, lanes, m),
+    }
     out[..m].copy_from_slice(&lanes.intensity[..m]);
     ok
 }
@@ -510,7 +520,7 @@ fn set_air(l: &mut Lanes, m: usize, q_air: f64) {
 /// n_o²)/n_e². H̃ = k × E. False where a wave is evanescent or a wave normal lies along
 /// the optic axis.
 #[inline(always)]
-fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, ray: &RayConsts) -> bool {
+fn uniaxial_modes<const KEEP_D: bool>(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, ray: &RayConsts) -> bool {
     let m = n_o.len().min(n_e.len()).min(BLOCK);
     let (a1, a2) = ray.to_ray(axis.x, axis.y);
     let a3 = axis.z;
@@ -533,9 +543,11 @@ fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, 
         let (ex, ey, ez) = (-qo * a2, qo * a1 - tau * a3, tau * a2);
         ok &= ex * ex + ey * ey + ez * ez > DEGENERATE * DEGENERATE * (tt + qo * qo);
         l.q[0][i] = qo;
-        // D_o = n_o² E_o (E_o ⟂ ĉ).
-        (l.dvec[0][i], l.dvec[1][i], l.dvec[2][i]) = (ex, ey, ez);
-        l.ez[0][i] = ez;
+        if KEEP_D {
+            // D_o = n_o² E_o (E_o ⟂ ĉ).
+            (l.dvec[0][i], l.dvec[1][i], l.dvec[2][i]) = (ex, ey, ez);
+            l.ez[0][i] = ez;
+        }
         l.field[0][i] = ex;
         l.field[1][i] = ey;
         l.field[2][i] = -qo * ey;
@@ -553,7 +565,7 @@ fn uniaxial_modes(l: &mut Lanes, n_o: &[f64], n_e: &[f64], axis: &Vector3<f64>, 
             let (dx, dy, dz) = (tau * ka - a1 * kk, -a2 * kk, q * ka - a3 * kk);
             let f = (a1 * dx + a2 * dy + a3 * dz) * r;
             let (ex, ey, ez) = (dx - a1 * f, dy - a2 * f, dz - a3 * f);
-            if base == 4 {
+            if KEEP_D && base == 4 {
                 (l.dvec[3][i], l.dvec[4][i], l.dvec[5][i]) = (dx, dy, dz);
                 l.ez[1][i] = ez;
             }
@@ -924,7 +936,7 @@ fn activity(l: &mut Lanes, g: &[Vec<f64>; 6], k0: &[f64], lo: usize, ray: &RayCo
 
 /// Σ_channels |ô·(J_0 + J_1 e^{iδ})·î|², J_j = diag(after) X_j ⊗ N_j diag(before).
 #[inline(always)]
-fn crystal_intensity(b: &Batch, ray: &RayConsts, lo: usize, absorbing: bool, active: bool, l: &mut Lanes, m: usize) {
+fn crystal_intensity<const ABSORBING: bool, const ACTIVE: bool>(b: &Batch, ray: &RayConsts, lo: usize, l: &mut Lanes, m: usize) {
     for i in 0..m {
         // After the crystal: α_p = P_p n_b, α_s = P_s q_b (the common 1/(q_b det M) below).
         l.num_p[i] = l.num_p[i] / l.den_p[i] * l.n_b[i];
@@ -941,14 +953,14 @@ fn crystal_intensity(b: &Batch, ray: &RayConsts, lo: usize, absorbing: bool, act
             let (bp, bs) = (l.before_p[i] * ip, l.before_s[i] * is);
             let mut v0 = l.entrance[0][i] * bp + l.entrance[1][i] * bs;
             let mut v1 = l.entrance[2][i] * bp + l.entrance[3][i] * bs;
-            if absorbing {
+            if ABSORBING {
                 v0 *= l.attenuation[0][i];
                 v1 *= l.attenuation[1][i];
             }
             let (xp0, xs0, xp1, xs1) = (ap * l.exit[0][i], as_ * l.exit[2][i], ap * l.exit[1][i], as_ * l.exit[3][i]);
             let (u0r, u0i) = (wpr * xp0 + wsr * xs0, wpi * xp0 + wsi * xs0);
             let (u1r, u1i) = (wpr * xp1 + wsr * xs1, wpi * xp1 + wsi * xs1);
-            let (re, im) = if active {
+            let (re, im) = if ACTIVE {
                 // a = u · U · v, U = [[cos ρ + i hs, U₀₁], [U₁₀, cos ρ − i hs]].
                 let (cs, hs, u01, u10) = (l.rot[0][i], l.rot[1][i], l.rot[2][i], l.rot[3][i]);
                 let (w0r, w0i) = (cs * v0 + u01 * v1, hs * v0);
