@@ -107,8 +107,9 @@ def _why_missed(t: dict, rep: dict) -> str:
         worst = [r for r in t.get("ratios", []) if r["speedup"] < 1.8]
         busy = [r for r in worst if r["other_cpu_cores"] > 0.1]
         why = (f"{len(busy)} of the {len(worst)} pairs below 1.8× ran while other processes used > 0.1 core"
-               " (contention, not the code)" if busy else "uncontended: the shortfall is the code's (serial parts,"
-               " memory bandwidth or uneven work)")
+               " (contention, not the code)" if busy else "no other process of this machine used > 0.1 core meanwhile;"
+               " contention from outside it (a shared host) does not show there, so rerun to tell it from the code's"
+               " serial parts, memory bandwidth or uneven work")
         return why
     if i == "fig5_convergence":
         s = rep.get("scenes", {}).get("fig5_vertical", {})
