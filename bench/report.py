@@ -87,7 +87,9 @@ def _why_missed(t: dict, rep: dict) -> str:
         return ("2 cores shared with other processes (load average see the section): two plain processes without Dask"
                 f" reached {ctl['speedup']:.2f}× in the same run" if ctl else "2 cores shared with other processes")
     if i == "strip_time_to_quality":
-        return f"{t.get('value', 0):.1f}× of the 10× asked"
+        why = ("" if t.get("met") else "; both times are fixed costs: ours the renderer's construction and one stack"
+               " trace per wavelength per thread (about 1 ms), Mitsuba's per-render overhead (about 0.1 s)")
+        return f"{t.get('value', 0):.1f}× of the {t['required']:g}× asked" + why
     if i in ("latency_preview", "latency_converged", "conoscopy_cost"):
         lat = rep.get("latency") or {}
         load = lat.get("other_cpu_cores") or 0.0

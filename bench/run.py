@@ -651,6 +651,11 @@ def _get(d, *path):
     return d
 
 
+#: Against Mitsuba on the strip (issue 14 raised them from the first wave's 10× and 10×).
+THROUGHPUT_TARGET = 12.0
+TIME_TO_QUALITY_TARGET = 100.0
+
+
 def evaluate_targets(rep: dict) -> list[dict]:
     """The issue's targets, each met / missed / not measured, with the numbers."""
     out = []
@@ -664,10 +669,10 @@ def evaluate_targets(rep: dict) -> list[dict]:
     theirs = _get(mit, "throughput", "wavelength_samples_per_s_per_core")
     ours_cpu = _get(rep, "strip", "throughput", "coherent_all", t2, "wavelength_samples_per_cpu_s")
     theirs_cpu = _get(mit, "throughput", "wavelength_samples_per_cpu_s")
-    t = {"id": "throughput", "target": "coherent ≥ 10× Mitsuba's wavelength samples/s per core on the stack",
-         "required": 10.0}
+    t = {"id": "throughput", "target": f"coherent ≥ {THROUGHPUT_TARGET:g}× Mitsuba's wavelength samples/s per core on the stack",
+         "required": THROUGHPUT_TARGET}
     if mit_ok and ours and theirs:
-        t.update(value=ours / theirs, ours=ours, mitsuba=theirs, met=ours / theirs >= 10.0,
+        t.update(value=ours / theirs, ours=ours, mitsuba=theirs, met=ours / theirs >= THROUGHPUT_TARGET,
                  measured=f"{ours / 1e6:.1f} M vs {theirs / 1e6:.2f} M λ-samples/s/core: {ours / theirs:.1f}×"
                           + (f" (per CPU-second: {ours_cpu / 1e6:.1f} M vs {theirs_cpu / 1e6:.2f} M, {ours_cpu / theirs_cpu:.1f}×)"
                              if ours_cpu and theirs_cpu else ""))
@@ -678,11 +683,12 @@ def evaluate_targets(rep: dict) -> list[dict]:
     # 2. Time to quality on the strip.
     ours_t = _get(rep, "strip", "curves", "coherent_all", "to_threshold")
     theirs_t = _get(mit, "strip", "time_to_threshold_s_interpolated")
-    t = {"id": "strip_time_to_quality", "target": "strip mean ΔE00 < 1 ≥ 10× faster than Mitsuba", "required": 10.0}
+    t = {"id": "strip_time_to_quality", "target": f"strip mean ΔE00 < 1 ≥ {TIME_TO_QUALITY_TARGET:g}× faster than Mitsuba",
+         "required": TIME_TO_QUALITY_TARGET}
     if mit_ok and ours_t and ours_t.get("time_s") and theirs_t:
         ratio = theirs_t / ours_t["time_s"]
         bound = "upper bound" in ours_t["method"]
-        t.update(value=ratio, ours_s=ours_t["time_s"], mitsuba_s=theirs_t, met=ratio >= 10.0,
+        t.update(value=ratio, ours_s=ours_t["time_s"], mitsuba_s=theirs_t, met=ratio >= TIME_TO_QUALITY_TARGET,
                  measured=f"{ours_t['time_s'] * 1e3:.2f} ms{' (≤, first point)' if bound else ''} vs {theirs_t * 1e3:.0f} ms:"
                           f" {ratio:.0f}×{' (≥)' if bound else ''}")
     else:
