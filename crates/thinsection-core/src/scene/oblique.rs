@@ -97,7 +97,7 @@ enum CrystalMedium {
 }
 
 /// Scratch lanes of one block (kept per thread: no allocation or clearing per ray).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub(super) struct Lanes {
     n_prev: [f64; BLOCK],
     q_prev: [f64; BLOCK],
@@ -141,33 +141,7 @@ pub(super) struct Lanes {
 
 impl Lanes {
     pub(super) fn new() -> Box<Lanes> {
-        let z = [0.0; BLOCK];
-        Box::new(Lanes {
-            n_prev: z,
-            q_prev: z,
-            num_p: z,
-            den_p: z,
-            num_s: z,
-            den_s: z,
-            before_p: z,
-            before_s: z,
-            n_a: z,
-            q_a: z,
-            n_b: z,
-            q_b: z,
-            q: [z; 2],
-            field: [z; 16],
-            entrance: [z; 4],
-            det_in: z,
-            exit: [z; 4],
-            det_out: z,
-            intensity: z,
-            solved: [false; BLOCK],
-            dvec: [z; 6],
-            attenuation: [z; 2],
-            ez: [z; 2],
-            rot: [z; 4],
-        })
+        Box::default()
     }
 }
 
@@ -597,15 +571,7 @@ fn biaxial_modes(l: &mut Lanes, media: &[Medium], eps: &[Vec<f64>; 6], lo: usize
     let [exx, exy, exz, eyy, eyz, ezz] = eps;
     let (exx, exy, exz, eyy, eyz, ezz) = (&exx[lo..lo + m], &exy[lo..lo + m], &exz[lo..lo + m], &eyy[lo..lo + m], &eyz[lo..lo + m], &ezz[lo..lo + m]);
     for i in 0..m {
-        // ε in the ray frame (x along t): Rᵀ ε R, R the rotation about z by the azimuth.
-        let e = Eps {
-            e00: c * c * exx[i] + 2.0 * c * s * exy[i] + s * s * eyy[i],
-            e01: -c * s * exx[i] + (c * c - s * s) * exy[i] + c * s * eyy[i],
-            e11: s * s * exx[i] - 2.0 * c * s * exy[i] + c * c * eyy[i],
-            e02: c * exz[i] + s * eyz[i],
-            e12: -s * exz[i] + c * eyz[i],
-            e22: ezz[i],
-        };
+        let e = Eps::in_ray_frame(c, s, [exx[i], exy[i], exz[i], eyy[i], eyz[i], ezz[i]]);
         let (e00, e01, e02, e11, e12, e22) = (e.e00, e.e01, e.e02, e.e11, e.e12, e.e22);
         // The quartic.
         let (a, b, cc) = (e00, e11 - tt, e22 - tt);
@@ -686,7 +652,7 @@ fn biaxial_modes(l: &mut Lanes, media: &[Medium], eps: &[Vec<f64>; 6], lo: usize
     true
 }
 
-/// ε in the ray frame (symmetric).
+/// A symmetric tensor (ε, or the absorption tensor K) in the ray frame.
 struct Eps {
     e00: f64,
     e01: f64,
@@ -694,6 +660,22 @@ struct Eps {
     e11: f64,
     e12: f64,
     e22: f64,
+}
+
+impl Eps {
+    /// Rᵀ T R for the lab tensor T (xx, xy, xz, yy, yz, zz), R the rotation about z by
+    /// the plane of incidence's azimuth (cos c, sin s): x along t.
+    #[inline(always)]
+    fn in_ray_frame(c: f64, s: f64, [xx, xy, xz, yy, yz, zz]: [f64; 6]) -> Eps {
+        Eps {
+            e00: c * c * xx + 2.0 * c * s * xy + s * s * yy,
+            e01: -c * s * xx + (c * c - s * s) * xy + c * s * yy,
+            e11: s * s * xx - 2.0 * c * s * xy + c * c * yy,
+            e02: c * xz + s * yz,
+            e12: -s * xz + c * yz,
+            e22: zz,
+        }
+    }
 }
 
 /// The two estimates |q| (crate::crystal::fresnel_estimates) for the wave normal
@@ -851,13 +833,8 @@ fn absorption(l: &mut Lanes, k: &[Vec<f64>; 6], k0: &[f64], lo: usize, ray: &Ray
     let [kxx, kxy, kxz, kyy, kyz, kzz] = k;
     let (kxx, kxy, kxz, kyy, kyz, kzz) = (&kxx[lo..lo + m], &kxy[lo..lo + m], &kxz[lo..lo + m], &kyy[lo..lo + m], &kyz[lo..lo + m], &kzz[lo..lo + m]);
     for i in 0..m {
-        // K in the ray frame, Rᵀ K R.
-        let k00 = c * c * kxx[i] + 2.0 * c * s * kxy[i] + s * s * kyy[i];
-        let k01 = -c * s * kxx[i] + (c * c - s * s) * kxy[i] + c * s * kyy[i];
-        let k11 = s * s * kxx[i] - 2.0 * c * s * kxy[i] + c * c * kyy[i];
-        let k02 = c * kxz[i] + s * kyz[i];
-        let k12 = -s * kxz[i] + c * kyz[i];
-        let k22 = kzz[i];
+        let k = Eps::in_ray_frame(c, s, [kxx[i], kxy[i], kxz[i], kyy[i], kyz[i], kzz[i]]);
+        let (k00, k01, k02, k11, k12, k22) = (k.e00, k.e01, k.e02, k.e11, k.e12, k.e22);
         for j in 0..2 {
             let (dx, dy, dz) = (l.dvec[3 * j][i], l.dvec[3 * j + 1][i], l.dvec[3 * j + 2][i]);
             let kd = (k00 * dx + k01 * dy + k02 * dz) * dx + (k01 * dx + k11 * dy + k12 * dz) * dy + (k02 * dx + k12 * dy + k22 * dz) * dz;

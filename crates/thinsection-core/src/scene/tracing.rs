@@ -279,7 +279,7 @@ impl SceneTracer {
 
 /// Specimen crystal (material index, principal axes) a normal-incidence trace went
 /// through; `None` where the ray met no crystal.
-pub(super) type SpecimenKey = Option<(usize, Matrix3<f64>)>;
+type SpecimenKey = Option<(usize, Matrix3<f64>)>;
 
 fn specimen_key(local: Option<LocalCrystal>) -> SpecimenKey {
     local.filter(|l| l.thickness_um > 0.0).map(|l| (l.material, l.frame))
