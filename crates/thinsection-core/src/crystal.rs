@@ -17,8 +17,10 @@
 //! and solves the quartic det(ε + kkᵀ − |k|²I) = 0 for the normal components q (the
 //! eigenvalues of Berreman's 4 × 4 matrix, Berreman, JOSA 62:502, 1972), with the fields
 //! from the null space of that matrix. The tests check it against the closed forms of the
-//! uniaxial limit.
+//! uniaxial limit. What it computes alike with the batched oblique trace (the e-wave's
+//! quadratic, the quartic's evaluation, null vectors) is [`crate::closed_form`]'s.
 
+use crate::closed_form;
 use crate::error::{Error, Result};
 use nalgebra::{Matrix3, Vector3};
 use num_complex::Complex64;
@@ -315,15 +317,14 @@ impl Medium {
                 let q2 = n_o * n_o - tt;
                 // e-wave quadratic, with ε = n_o² I + (n_e² − n_o²) ĉĉᵀ written out.
                 let de = n_e * n_e - n_o * n_o;
-                let e_zz = n_o * n_o + de * axis.z * axis.z;
-                let e_zt = de * axis.z * axis.dot(&t);
+                let (e_zz, e_zt) = closed_form::e_wave_zz_zt(n_o * n_o, de, axis.z, axis.dot(&t));
                 let e_tt = n_o * n_o * tt + de * axis.dot(&t).powi(2);
-                let disc = e_zt * e_zt - e_zz * (e_tt - n_o * n_o * n_e * n_e);
+                let disc = closed_form::e_wave_discriminant(e_zz, e_zt, e_tt, n_o * n_o * n_e * n_e);
                 if q2 < 0.0 || disc < 0.0 {
                     return None;
                 }
                 let k_o = Vector3::new(t.x, t.y, sign * q2.sqrt());
-                let k_e = Vector3::new(t.x, t.y, (sign * disc.sqrt() - e_zt) / e_zz);
+                let k_e = Vector3::new(t.x, t.y, closed_form::e_wave_q(sign * disc.sqrt(), e_zt, e_zz));
                 let kc_o = k_o.cross(&axis);
                 if kc_o.norm() <= DEGENERATE * k_o.norm() {
                     return Some([
@@ -472,8 +473,7 @@ fn aberth_real(p: &Poly, ev: &mut [f64; 4], max_sweeps: usize) -> bool {
         let mut worst = 0.0_f64;
         for k in 0..4 {
             let z = ev[k];
-            let f = (((c[4] * z + c[3]) * z + c[2]) * z + c[1]) * z + c[0];
-            let df = ((4.0 * c[4] * z + 3.0 * c[3]) * z + 2.0 * c[2]) * z + c[1];
+            let (f, df) = closed_form::quartic(c, z);
             if f == 0.0 {
                 continue;
             }
@@ -586,10 +586,10 @@ fn quartic_roots(p: &Poly, start: RootStart) -> [C; 4] {
 /// The polishing of [`quartic_roots`] (Newton's method, double roots as the simple roots
 /// of p′) in real arithmetic, for four real roots from [`aberth_real`].
 fn polish_real(p: &Poly, ev: [f64; 4]) -> [f64; 4] {
-    let c = p.0;
-    let f = |z: f64| (((c[4] * z + c[3]) * z + c[2]) * z + c[1]) * z + c[0];
-    let df = |z: f64| ((4.0 * c[4] * z + 3.0 * c[3]) * z + 2.0 * c[2]) * z + c[1];
-    let d2f = |z: f64| (12.0 * c[4] * z + 6.0 * c[3]) * z + 2.0 * c[2];
+    let c = &p.0;
+    let f = |z: f64| closed_form::quartic(c, z).0;
+    let df = |z: f64| closed_form::quartic(c, z).1;
+    let d2f = |z: f64| closed_form::quartic_d2(c, z);
     let newton = |mut q: f64, f: &dyn Fn(f64) -> f64, df: &dyn Fn(f64) -> f64| {
         for _ in 0..6 {
             let d = df(q);
@@ -623,10 +623,8 @@ fn polish_real(p: &Poly, ev: [f64; 4]) -> [f64; 4] {
 /// [`null_vector`] of a real matrix.
 fn null_vector_real(m: &Matrix3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
     let rows = [m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose()];
-    let crosses = [rows[0].cross(&rows[1]), rows[1].cross(&rows[2]), rows[2].cross(&rows[0])];
-    // Compared by squared norms (the same order as the norms'; the crosses of a rank-2
-    // matrix's rows are all parallel, so a tie picks the same direction).
-    let best = crosses.iter().copied().fold(Vector3::zeros(), |a, b| if b.norm_squared() > a.norm_squared() { b } else { a });
+    // No cross product of squared norm > 0: `len` is 0 below, the rank-1 branch decides.
+    let best = Vector3::from(closed_form::largest_cross(rows.map(|r| r.into())));
     let scale = m.norm_squared();
     let len = best.norm();
     if len > 1e-6 * scale {

@@ -16,6 +16,7 @@
 //! user-facing boundary), wave vectors in units of k0 = 2π/λ.
 
 pub mod camera;
+pub mod closed_form;
 pub mod control;
 pub mod crystal;
 pub mod error;
