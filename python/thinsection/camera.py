@@ -8,13 +8,10 @@ it (``docs/camera.md`` gives the model and its sources). In order:
    convolved with the diffraction-limited (Airy) point-spread function of the objective,
    NA ``microscope.na``: ``I(r) ∝ [2 J₁(v)/v]²``, ``v = 2π NA r/λ`` (incoherent imaging),
    sampled at the film's pixel offsets (the rendered pixels already average over their
-   area), truncated at v = 8π (radius 4 λ/NA, 97.5 % of the energy) and renormalised. Film edges are mirrored (numpy ``reflect``).
-   The convolution runs by FFT in blocks of :data:`PSF_BLOCK` pixels anchored on the whole
-   film's grid (overlap-save), each block from the same pixels whatever the window, so a
-   window's pixels equal the whole film's bit for bit; the kernels of all wavelengths are
-   expanded in the singular vectors of their stack (residual ≤ 10⁻⁵) when that takes
-   fewer transforms. Where the kernel's centre pixel
-   holds ≥ 99.9 % of the energy at every wavelength the blur is skipped (recorded).
+   area), truncated at v = 8π (radius 4 λ/NA, 97.5 % of the energy) and renormalised;
+   film edges mirrored (numpy ``reflect``). By FFT in blocks anchored on the film's grid
+   (:mod:`thinsection.psf`), so a window's pixels equal the whole film's bit for bit. Where
+   the kernel's centre pixel holds ≥ 99.9 % of the energy at every λ the blur is skipped.
 2. **Vignetting** (``vignetting`` = the relative illumination at the film's corner): the
    irradiance falls off as ``cos⁴ θ`` of a field angle θ with ``tan θ = a ρ`` (ρ the
    distance from the film centre over the half-diagonal), ``a`` set by the corner value:
@@ -72,7 +69,9 @@ from typing import Any
 import numpy as np
 
 from thinsection import colour as _colour
+from thinsection import psf as _psf
 from thinsection import sensors as _sensors
+from thinsection.psf import PSF_BLOCK, airy_kernel, vignetting_profile
 from thinsection.scene import Scene, SceneError
 
 __all__ = [
@@ -96,15 +95,6 @@ saturation capacity."""
 
 SATURATION_WARNING = 0.05
 """A frame with more than this fraction of saturated pixel channels warns."""
-
-PSF_BLOCK = 512
-"""Side of the PSF's FFT blocks (pixels), anchored on the whole film's grid."""
-
-PSF_V_MAX = 8 * math.pi
-"""The Airy kernel's radius in v = 2π NA r/λ (4 λ/NA: 97.5 % of the energy)."""
-
-PSF_NEGLIGIBLE = 0.999
-"""The blur is skipped when the kernel's centre pixel holds this fraction at every λ."""
 
 POISSON_EXACT = 50.0
 """Below this mean the Poisson draw is the exact inverse CDF."""
@@ -248,33 +238,7 @@ def channel_weights(cam: Camera, wavelengths_nm, illuminant) -> np.ndarray:
     return p[:, None] * qe
 
 
-# --- the objective's PSF -------------------------------------------------------------------
-
-
-@lru_cache(maxsize=256)
-def airy_kernel(na: float, wavelength_nm: float, pixel_um: float) -> np.ndarray:
-    """The Airy intensity PSF of an aberration-free objective of numerical aperture ``na``
-    at one wavelength, sampled at the film's pixel offsets (``pixel_um`` apart: the
-    rendered pixels already average the image over their area), truncated at v = 8π and
-    normalised to add up to 1; odd square array, centre in the middle."""
-    from scipy.special import j1
-
-    lam_um = wavelength_nm / 1000.0
-    radius_um = PSF_V_MAX * lam_um / (2 * math.pi * na)
-    r = max(1, math.ceil(radius_um / pixel_um))
-    x = np.arange(-r, r + 1, dtype=float) * pixel_um
-    v = 2 * math.pi * na * np.hypot(x[:, None], x[None, :]) / lam_um
-    safe = np.where(v > 1e-9, v, 1.0)
-    k = np.where(v > 1e-9, (2 * j1(safe) / safe) ** 2, 1.0)
-    k[v > PSF_V_MAX] = 0.0
-    return k / k.sum()
-
-
-def _kernels(na: float, wl: np.ndarray, pixel_um: float) -> tuple[list[np.ndarray], int, bool]:
-    """Kernels per wavelength, their common radius, and whether the blur is negligible."""
-    ks = [airy_kernel(float(na), float(w), float(pixel_um)) for w in wl]
-    negligible = all(k[k.shape[0] // 2, k.shape[1] // 2] >= PSF_NEGLIGIBLE for k in ks)
-    return ks, max(k.shape[0] // 2 for k in ks), negligible
+# --- the objective's PSF (thinsection.psf) ---------------------------------------------
 
 
 def psf_halo(scene: Scene, cam: Camera) -> int:
@@ -282,128 +246,8 @@ def psf_halo(scene: Scene, cam: Camera) -> int:
     if cam.psf != "airy" or scene.conoscopic:
         return 0
     f = scene["film"]
-    _, r, negligible = _kernels(scene["microscope"]["na"], scene.wavelengths_nm, f["field_of_view_um"] / f["width"])
+    _, r, negligible = _psf.kernels(scene["microscope"]["na"], scene.wavelengths_nm, f["field_of_view_um"] / f["width"])
     return 0 if negligible else r
-
-
-def _blocks(x0: int, x1: int, n: int) -> list[tuple[int, int]]:
-    """The PSF blocks (start, stop) of the film's grid (side ``n``) covering [x0, x1)."""
-    b0 = (x0 // PSF_BLOCK) * PSF_BLOCK
-    return [(b, min(b + PSF_BLOCK, n)) for b in range(b0, x1, PSF_BLOCK)]
-
-
-def _reflect(idx: np.ndarray, n: int) -> np.ndarray:
-    """Indices mirrored into [0, n) (the edge pixel not repeated)."""
-    if n == 1:
-        return np.zeros_like(idx)
-    period = 2 * (n - 1)
-    m = np.mod(idx, period)
-    return np.where(m < n, m, period - m)
-
-
-PSF_RANK_TOLERANCE = 1e-5
-"""The kernels of all wavelengths are expanded in the fewest singular vectors of their
-stack whose residual is at most this fraction of the stack's norm (Frobenius)."""
-
-
-@lru_cache(maxsize=32)
-def _kernel_basis(
-    na: float, wl: tuple[float, ...], pixel_um: float, channels: int
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """(basis (R, 2r+1, 2r+1), coefficients (N, R), r): ``Kᵢ ≈ Σⱼ cᵢⱼ Bⱼ`` to
-    :data:`PSF_RANK_TOLERANCE`; the kernels themselves (R = N) when R × ``channels``
-    transforms would not be fewer than N."""
-    ks = [airy_kernel(na, w, pixel_um) for w in wl]
-    r = max(k.shape[0] // 2 for k in ks)
-    stack = np.zeros((len(ks), 2 * r + 1, 2 * r + 1))
-    for i, k in enumerate(ks):
-        kr = k.shape[0] // 2
-        stack[i, r - kr : r + kr + 1, r - kr : r + kr + 1] = k
-    flat = stack.reshape(len(ks), -1)
-    u, sv, vt = np.linalg.svd(flat, full_matrices=False)
-    tail = np.sqrt(np.concatenate([np.cumsum((sv**2)[::-1])[::-1], [0.0]]))
-    rank = int(np.nonzero(tail <= PSF_RANK_TOLERANCE * tail[0])[0][0])
-    if rank * channels >= len(ks):
-        return stack, np.eye(len(ks)), r
-    return vt[:rank].reshape(rank, 2 * r + 1, 2 * r + 1), u[:, :rank] * sv[:rank], r
-
-
-def _wrapped(kernels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """Kernels (K, 2r+1, 2r+1) placed with their centre at (0, 0) of an FFT grid."""
-    r = kernels.shape[1] // 2
-    p = np.zeros((kernels.shape[0], *shape))
-    p[:, : r + 1, : r + 1] = kernels[:, r:, r:]
-    p[:, : r + 1, -r:] = kernels[:, r:, :r]
-    p[:, -r:, : r + 1] = kernels[:, :r, r:]
-    p[:, -r:, -r:] = kernels[:, :r, :r]
-    return p
-
-
-def _blurred_signal(
-    spectral: np.ndarray,
-    region: tuple[int, int],
-    film: tuple[int, int],
-    crop: tuple[int, int, int, int],
-    weights: np.ndarray,
-    basis: tuple[np.ndarray, np.ndarray, int],
-) -> np.ndarray:
-    """``Σᵢ wᵢ (Kᵢ ∗ Tᵢ)`` on the crop (film coordinates x, y, w, h), by blocks, with the
-    kernels in their basis: ``Σⱼ Bⱼ ∗ (Σᵢ cᵢⱼ wᵢ Tᵢ)`` (single-precision FFTs)."""
-    import scipy.fft as sfft
-
-    kern, coeff, r = basis
-    rank, nc = kern.shape[0], weights.shape[1]
-    rx0, ry0 = region
-    fw, fh = film
-    cx, cy, cw, ch = crop
-    out = np.empty((ch, cw, nc))
-    low = rank < coeff.shape[0]
-    # Mixing: the planes to transform, (N, planes); full rank: the wavelengths themselves.
-    mix = (coeff[:, :, None] * weights[:, None, :]).reshape(coeff.shape[0], rank * nc).astype(np.float32)
-    wt = np.ascontiguousarray(weights.T).astype(np.complex64)  # (C, N)
-    cache: dict[tuple[int, int], np.ndarray] = {}
-    for by0, by1 in _blocks(cy, cy + ch, fh):
-        ys = _reflect(np.arange(by0 - r, by1 + r), fh) - ry0
-        for bx0, bx1 in _blocks(cx, cx + cw, fw):
-            xs = _reflect(np.arange(bx0 - r, bx1 + r), fw) - rx0
-            block = spectral[np.ix_(ys, xs)]  # (h + 2r, w + 2r, N), float32
-            bh, bw = block.shape[:2]
-            shape = (sfft.next_fast_len(bh, real=True), sfft.next_fast_len(bw, real=True))
-            if shape not in cache:
-                cache[shape] = sfft.rfft2(_wrapped(kern, shape).astype(np.float32), axes=(1, 2))
-            kf = cache[shape]
-            if low:
-                planes = np.moveaxis(
-                    (block.reshape(-1, block.shape[2]) @ mix).reshape(bh, bw, rank, nc), (0, 1), (2, 3)
-                )
-                spec = sfft.rfft2(planes, s=shape, axes=(2, 3))  # (R, C, fy, fx)
-                acc = np.einsum("rcij,rij->cij", spec, kf)
-            else:
-                spec = sfft.rfft2(np.moveaxis(block, -1, 0), s=shape, axes=(1, 2)) * kf  # (N, fy, fx)
-                acc = (wt @ spec.reshape(spec.shape[0], -1)).reshape(nc, *spec.shape[1:])
-            conv = sfft.irfft2(acc, s=shape, axes=(1, 2))[:, r : r + by1 - by0, r : r + bx1 - bx0]
-            # The part of the block inside the crop.
-            y0, y1 = max(by0, cy), min(by1, cy + ch)
-            x0, x1 = max(bx0, cx), min(bx1, cx + cw)
-            out[y0 - cy : y1 - cy, x0 - cx : x1 - cx] = np.moveaxis(
-                conv[:, y0 - by0 : y1 - by0, x0 - bx0 : x1 - bx0], 0, -1
-            )
-    return out
-
-
-def vignetting_profile(corner: float, film: tuple[int, int], crop: tuple[int, int, int, int]) -> np.ndarray | None:
-    """(h, w) relative illumination of the crop (film coordinates): ``1/(1 + a²ρ²)²`` with
-    ``V(corner) = corner``; None for 1 (none)."""
-    if corner >= 1.0:
-        return None
-    fw, fh = film
-    cx, cy, cw, ch = crop
-    a2 = corner**-0.5 - 1.0
-    half_diag = 0.5 * math.hypot(fw, fh)
-    y = (np.arange(cy, cy + ch) + 0.5 - fh / 2) / half_diag
-    x = (np.arange(cx, cx + cw) + 0.5 - fw / 2) / half_diag
-    rho2 = y[:, None] ** 2 + x[None, :] ** 2
-    return 1.0 / (1.0 + a2 * rho2) ** 2
 
 
 # --- noise ---------------------------------------------------------------------------------
@@ -494,30 +338,31 @@ def expose(
     k = cam.system_gain
     well = float(cam.full_well_e or math.inf)
 
-    def channel(c: int) -> None:
-        mu = mean_e[..., c]
+    cx, cy, cw, _ = crop
+
+    def part(c: int, j0: int, j1: int) -> None:
+        band = (cx, cy + j0, cw, j1 - j0)  # rows j0:j1 of the crop: the same counters as the whole
+        mu = mean_e[j0:j1, :, c]
         if cam.prnu_percent:
             mu = mu * (
-                1.0 + cam.prnu_percent / 100.0 * _normal(_uniforms(cam.seed, _stream(_PRNU, c), film_width, crop))
+                1.0 + cam.prnu_percent / 100.0 * _normal(_uniforms(cam.seed, _stream(_PRNU, c), film_width, band))
             )
-        n = _poisson(mu + dark, _uniforms(cam.seed, _stream(_SHOT, c, frame), film_width, crop))
+        n = _poisson(mu + dark, _uniforms(cam.seed, _stream(_SHOT, c, frame), film_width, band))
         full = n >= well
         e = np.minimum(n, well)
         if cam.dsnu_e:
-            e += cam.dsnu_e * _normal(_uniforms(cam.seed, _stream(_DSNU, c), film_width, crop))
+            e += cam.dsnu_e * _normal(_uniforms(cam.seed, _stream(_DSNU, c), film_width, band))
         if cam.read_noise_e:
-            e += cam.read_noise_e * _normal(_uniforms(cam.seed, _stream(_READ, c, frame), film_width, crop))
+            e += cam.read_noise_e * _normal(_uniforms(cam.seed, _stream(_READ, c, frame), film_width, band))
         e *= k
         e += cam.black_level_dn + 0.5
         d = np.clip(np.floor(e, out=e), 0, cam.dn_max, out=e)
-        dn[..., c] = d
-        sat[..., c] = full | (d >= cam.dn_max)
+        dn[j0:j1, :, c] = d
+        sat[j0:j1, :, c] = full | (d >= cam.dn_max)
 
-    # The channels are independent streams: computed side by side (numpy releases the GIL).
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(max_workers=min(nc, os.cpu_count() or 1)) as pool:
-        list(pool.map(channel, range(nc)))
+    # Every value is a function of its pixel and channel alone (counter-based streams): the
+    # channels and bands of rows are computed side by side (numpy releases the GIL).
+    _psf.in_parallel(part, [(c, j0, j1) for c in range(nc) for j0, j1 in _psf.bands(h, nc)])
     return dn, sat
 
 
@@ -710,7 +555,11 @@ def _demosaic(mosaic: np.ndarray, cfa: np.ndarray, channels: int) -> np.ndarray:
 
 
 def _with_window(scene: Scene, window: tuple[int, int, int, int]) -> Scene:
-    """The scene through a film window (none when it is the whole film)."""
+    """The scene through a film window (none when it is the whole film). A window on a
+    scene that has one is the core's quick update (the scene is not read again)."""
+    f = scene["film"]
+    if "window_x" in f and window != (0, 0, f["width"], f["height"]):
+        return scene.replace(**dict(zip(("window_x", "window_y", "window_width", "window_height"), window)))
     d = scene.to_dict()
     f = d["film"]
     for k in ("window_x", "window_y", "window_width", "window_height"):
@@ -729,8 +578,8 @@ def render_region(scene: Scene, cam: Camera) -> tuple[tuple[int, int, int, int],
     r = psf_halo(scene, cam)
     if r == 0:
         return (x, y, w, h), 0
-    bx = _blocks(x, x + w, fw)
-    by = _blocks(y, y + h, fh)
+    bx = _psf.blocks(x, x + w, fw)
+    by = _psf.blocks(y, y + h, fh)
     x0, x1 = max(0, bx[0][0] - r), min(fw, bx[-1][1] + r)
     y0, y1 = max(0, by[0][0] - r), min(fh, by[-1][1] + r)
     return (x0, y0, x1 - x0, y1 - y0), r
@@ -750,6 +599,47 @@ def capture(scene: Scene, *, frame: int = 0, threads: int | None = None, progres
     target = scene if (rx, ry, rw, rh) == crop else _with_window(scene, (rx, ry, rw, rh))
     image = render(target, threads=threads, progress=progress)
     return develop(image, scene, cam, region=(rx, ry), crop=crop, frame=frame)
+
+
+def _metadata(cam: Camera, meta_psf: dict, pixel_um: float, frame: int) -> dict[str, Any]:
+    """The frame's ``camera`` metadata that the settings give (the exposure's is added)."""
+    meta: dict[str, Any] = {
+        "sensor": cam.sensor.name,
+        "sensor_source": cam.sensor.source,
+        "parameters_source": cam.sensor.parameters_source,
+        "white_balance": cam.white_balance,
+        "tone": cam.tone,
+        "jpeg_quality": cam.jpeg_quality,
+        "vignetting": {"corner": cam.vignetting, "profile": "cos⁴ of the field angle: 1/(1 + a²ρ²)²"},
+        "psf": meta_psf,
+        "um_per_pixel": pixel_um,
+        "frame": int(frame),
+        "seed": cam.seed,
+        "model": "EMVA 1288 release 4.0 linear camera model (docs/camera.md)",
+    }
+    if cam.sensor.mosaic:
+        meta["mosaic"] = {"pattern": cam.sensor.mosaic, "phase": "red at even film rows and columns"}
+        meta["demosaicing"] = "bilinear (normalised 3 × 3 convolution per channel), edges mirrored"
+    if cam.sensor.pixel_um is not None:
+        meta["magnification"] = cam.magnification if cam.magnification is not None else cam.sensor.pixel_um / pixel_um
+    return meta
+
+
+def _to_rgb(balanced: np.ndarray, m: np.ndarray, cam: Camera, clip: str) -> np.ndarray:
+    """(h, w, 3) uint8 of the balanced channels: the colour matrix, ``display.clip``, the
+    tone curve, 8 bits; pixel by pixel, so in bands of rows on the cores' threads."""
+    rgb = np.empty((*balanced.shape[:2], 3), dtype=np.uint8)
+
+    def band(j0: int, j1: int) -> None:
+        lin = balanced[j0:j1] @ m.T
+        if not cam.ideal:
+            lin = lin.astype(np.float32)  # 8-bit output: single precision suffices (the ideal film keeps float64)
+        clipped = _colour._clip_linear(lin, clip)
+        encoded = _colour._srgb_encode(clipped) if cam.tone == "srgb" else clipped
+        rgb[j0:j1] = _colour.srgb_to_uint8(encoded)
+
+    _psf.in_parallel(band, _psf.bands(balanced.shape[0]))
+    return rgb
 
 
 def develop(
@@ -787,7 +677,7 @@ def develop(
     meta_psf: dict[str, Any] = {"model": "none"}
     blurred = False
     if cam.psf == "airy" and not scene.conoscopic:
-        ks, r, negligible = _kernels(scene["microscope"]["na"], wl, pixel_um)
+        ks, r, negligible = _psf.kernels(scene["microscope"]["na"], wl, pixel_um)
         meta_psf = {
             "model": "Airy, incoherent, NA microscope.na, per wavelength, sampled per pixel, truncated at 4 λ/NA",
             "na": scene["microscope"]["na"],
@@ -798,11 +688,11 @@ def develop(
             meta_psf["applied"] = "no: the centre pixel holds ≥ 99.9 % of the PSF at every wavelength"
         else:
             meta_psf["applied"] = "yes"
-            basis = _kernel_basis(
+            basis = _psf.kernel_basis(
                 float(scene["microscope"]["na"]), tuple(float(w) for w in wl), float(pixel_um), weights.shape[1]
             )
             meta_psf["rank"] = int(basis[0].shape[0])
-            signal = _blurred_signal(image.spectral, region, film, crop, weights, basis)
+            signal = _psf.blurred_signal(image.spectral, region, film, crop, weights, basis)
             blurred = True
     if not blurred:
         sub = image.spectral[cy - region[1] : cy - region[1] + ch, cx - region[0] : cx - region[0] + cw]
@@ -818,25 +708,7 @@ def develop(
         blank_signal = _colour.spectral_to_xyz(t_blank, wl, ill) if cam.ideal else np.asarray(t_blank, float) @ weights
     else:
         blank_signal = None
-    meta: dict[str, Any] = {
-        "sensor": cam.sensor.name,
-        "sensor_source": cam.sensor.source,
-        "parameters_source": cam.sensor.parameters_source,
-        "white_balance": cam.white_balance,
-        "tone": cam.tone,
-        "jpeg_quality": cam.jpeg_quality,
-        "vignetting": {"corner": cam.vignetting, "profile": "cos⁴ of the field angle: 1/(1 + a²ρ²)²"},
-        "psf": meta_psf,
-        "um_per_pixel": pixel_um,
-        "frame": int(frame),
-        "seed": cam.seed,
-        "model": "EMVA 1288 release 4.0 linear camera model (docs/camera.md)",
-    }
-    if cam.sensor.mosaic:
-        meta["mosaic"] = {"pattern": cam.sensor.mosaic, "phase": "red at even film rows and columns"}
-        meta["demosaicing"] = "bilinear (normalised 3 × 3 convolution per channel), edges mirrored"
-    if cam.sensor.pixel_um is not None:
-        meta["magnification"] = cam.magnification if cam.magnification is not None else cam.sensor.pixel_um / pixel_um
+    meta = _metadata(cam, meta_psf, pixel_um, frame)
     raw = None
     if cam.ideal:
         level = signal * scene.exposure
@@ -908,12 +780,7 @@ def develop(
     balanced = level * gains
     m = colour_matrix(cam, wl, ill)
     meta["colour_matrix"] = [[float(x) for x in row] for row in m]
-    lin = balanced @ m.T
-    if not cam.ideal:
-        lin = lin.astype(np.float32)  # 8-bit output: single precision suffices (the ideal film keeps float64)
-    clipped = _colour._clip_linear(lin, scene["display"]["clip"])
-    encoded = _colour._srgb_encode(clipped) if cam.tone == "srgb" else clipped
-    rgb = _colour.srgb_to_uint8(encoded)
+    rgb = _to_rgb(balanced, m, cam, scene["display"]["clip"])
     if cam.jpeg_quality is not None:
         rgb = _jpeg(rgb, cam.jpeg_quality)
     metadata = {k: v for k, v in image.metadata.items() if k != "colour"}

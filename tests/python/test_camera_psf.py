@@ -121,3 +121,56 @@ def test_vignetting_is_cos4_of_the_field_angle():
         rho = math.hypot(i + 0.5 - 45, j + 0.5 - 30) / half_diag
         assert ratio[j, i] == pytest.approx(math.cos(math.atan(a * rho)) ** 4, rel=1e-6)
     assert ratio[0, 0] == pytest.approx(corner, rel=0.03)  # the corner pixel's centre is near the corner
+
+
+@pytest.mark.parametrize("channels", [1, 3])
+def test_the_blocked_fft_blur_equals_a_direct_convolution(channels):
+    """The blur by FFT blocks (thinsection.psf) against scipy.ndimage's direct convolution
+    in double precision, edges mirrored, over a crop that spans two blocks and a film edge:
+    equal to single-precision rounding. And the same values on 1 and 3 threads, bit for bit."""
+    from scipy import ndimage
+
+    from thinsection import psf
+
+    rng = np.random.default_rng(5)
+    film = (psf.PSF_BLOCK + 88, 40)  # (width, height): two blocks across
+    wl = (450.0, 520.0, 600.0, 690.0)
+    pixel_um, na = 0.3, 0.3
+    spectral = rng.random((film[1], film[0], len(wl))).astype(np.float32)
+    weights = rng.random((len(wl), channels))
+    basis = psf.kernel_basis(na, wl, pixel_um, channels)
+    assert basis[0].shape[0] == len(wl)  # full rank: each wavelength its own kernel
+    crop = (300, 3, film[0] - 300, 30)
+    got = psf.blurred_signal(spectral, (0, 0), film, crop, weights, basis, workers=1)
+    want = np.zeros((film[1], film[0], channels))
+    for i, w in enumerate(wl):
+        k = psf.airy_kernel(na, w, pixel_um)
+        blurred = ndimage.convolve(spectral[..., i].astype(np.float64), k, mode="mirror")
+        want += blurred[..., None] * weights[i]
+    x, y, cw, ch = crop
+    want = want[y : y + ch, x : x + cw]
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=2e-6 * float(np.abs(want).max()))
+    again = psf.blurred_signal(spectral, (0, 0), film, crop, weights, basis, workers=3)
+    assert np.array_equal(got, again)
+
+
+def test_the_camera_does_not_depend_on_its_threads(monkeypatch):
+    """Noise, demosaicing, blur and colour in bands of rows on the cores' threads: the
+    frame is the same bit for bit on one core and on four."""
+    from thinsection import psf
+
+    s = Scene(width=150, height=140, field_of_view_um=40, na=0.4, method="analytic", supersample=1)
+    s = s.replace(stage_deg=30)
+    frames = []
+    for n in (1, 4):
+        monkeypatch.setattr(psf, "cores", lambda n=n: n)
+        frames.append(
+            [
+                C.capture(s.replace(camera={"sensor": name, "psf": "airy", "vignetting": 0.8}))
+                for name in ("d5100", "cis115")
+            ]
+        )
+    for a, b in zip(*frames):
+        assert a.metadata["camera"]["psf"]["applied"] == "yes"
+        assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.raw, b.raw) and np.array_equal(a.signal, b.signal)

@@ -370,9 +370,20 @@ def _open_store(path: Path, plan: ScanPlan, resume: bool, lock: dict | None) -> 
 
 def scan_scene(plan: ScanPlan, g: int, window: tuple[int, int, int, int] | None = None) -> Scene:
     """The scene of image ``g`` of the protocol (its polarizer and analyzer), through a film
-    window (default the whole film): what a tile renders and records."""
-    data = tomllib.loads(plan.slide.scene_toml)
+    window (default the whole film): what a tile renders and records.
+
+    A window's scene is the plan's scene, read once per process, with the polars and the
+    window changed by the core's quick update (:meth:`Scene.replace`, the scene checked
+    once): the same scene as a full read of its TOML, and the core then shares the rock's
+    map and its grains' optics across the protocol's images (they differ only in the
+    polars)."""
     _, s, _, angle = plan.protocol.images()[g]
+    if window is not None and window != (0, 0, plan.slide.width, plan.slide.height):
+        x, y, w, h = window
+        return _slide._plan_scene(plan.slide.scene_toml).replace(
+            **s.microscope(angle), window_x=x, window_y=y, window_width=w, window_height=h
+        )
+    data = tomllib.loads(plan.slide.scene_toml)
     data["microscope"].update(s.microscope(angle))
     film = data["film"]
     for k in ("window_x", "window_y", "window_width", "window_height"):
