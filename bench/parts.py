@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from . import biaxial as bx
+from . import camera as cm
 from . import latency as lt
 from . import rocks as rk
 from . import slide as sl
@@ -26,7 +27,7 @@ from .common import dirty, git, initial_amount, run_job
 from .config import Config
 from .measure import cores
 
-__all__ = ["PARTS", "Part", "part", "run_biaxial", "run_latency", "run_rocks", "run_startup"]
+__all__ = ["PARTS", "Part", "part", "run_biaxial", "run_camera", "run_latency", "run_rocks", "run_startup"]
 
 Log = Callable[[str], None]
 
@@ -105,6 +106,15 @@ def run_viewer(cfg: Config, log: Log = print) -> dict:
     """The viewer's latency (:func:`bench.viewer.measure`), with the commit measured."""
     out = vw.measure(steps=10 if cfg.quick else 30, rounds=2 if cfg.quick else 3, log=log)
     out["git_commit"] = git("rev-parse", "--short", "HEAD")
+    return out
+
+
+def run_camera(cfg: Config, log: Log = print) -> dict:
+    """The camera's cost (:func:`bench.camera.measure`), with the commit measured;
+    ``--quick``: a 256² film, one round."""
+    out = cm.measure(rounds=1 if cfg.quick else 3, size=256 if cfg.quick else 1024, log=log)
+    out["git_commit"] = git("rev-parse", "--short", "HEAD")
+    out["git_python_dirty"] = dirty("python")
     return out
 
 
@@ -203,6 +213,15 @@ PARTS: tuple[Part, ...] = (
         run_viewer,
         vw.section,
         vw.targets,
+    ),
+    Part(
+        "camera",
+        "the camera's cost: a 1024² render alone and with its camera (mono, Bayer, a resolved PSF)",
+        "about two",
+        cm.DEFINITION,
+        run_camera,
+        cm.markdown,
+        cm.targets,
     ),
     Part(
         "dtmm",

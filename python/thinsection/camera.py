@@ -629,12 +629,12 @@ def _to_rgb(balanced: np.ndarray, m: np.ndarray, cam: Camera, clip: str) -> np.n
     """(h, w, 3) uint8 of the balanced channels: the colour matrix, ``display.clip``, the
     tone curve, 8 bits; pixel by pixel, so in bands of rows on the cores' threads."""
     rgb = np.empty((*balanced.shape[:2], 3), dtype=np.uint8)
+    lin = balanced @ m.T  # one product: the BLAS has threads of its own
+    if not cam.ideal:
+        lin = lin.astype(np.float32)  # 8-bit output: single precision suffices (the ideal film keeps float64)
 
     def band(j0: int, j1: int) -> None:
-        lin = balanced[j0:j1] @ m.T
-        if not cam.ideal:
-            lin = lin.astype(np.float32)  # 8-bit output: single precision suffices (the ideal film keeps float64)
-        clipped = _colour._clip_linear(lin, clip)
+        clipped = _colour._clip_linear(lin[j0:j1], clip)
         encoded = _colour._srgb_encode(clipped) if cam.tone == "srgb" else clipped
         rgb[j0:j1] = _colour.srgb_to_uint8(encoded)
 

@@ -163,16 +163,19 @@ def _planes(
     spectral: np.ndarray, ys: np.ndarray, xs: np.ndarray, mix: np.ndarray | None, shape: tuple[int, int], workers: int
 ) -> np.ndarray:
     """The block's planes on the FFT grid, (P, *shape), zero beyond the block: the
-    wavelengths of the spectral image's rows ``ys`` and columns ``xs`` (P = N), or their
-    mixtures ``@ mix``. Gathered and transposed a row at a time (a row's spectra fit in the
-    cache), bands of rows on ``workers`` threads."""
+    wavelengths of the spectral image's rows ``ys`` and columns ``xs`` (P = N), gathered
+    and transposed a row at a time (a row's spectra fit in the cache) in bands of rows on
+    ``workers`` threads; or their mixtures ``@ mix`` (one matrix product)."""
     n = spectral.shape[2] if mix is None else mix.shape[1]
     out = np.zeros((n, *shape), dtype=np.float32)
+    if mix is not None:
+        mixed = spectral[np.ix_(ys, xs)].reshape(-1, spectral.shape[2]) @ mix
+        out[:, : len(ys), : len(xs)] = mixed.T.reshape(n, len(ys), len(xs))
+        return out
 
     def rows(j0: int, j1: int) -> None:
         for j in range(j0, j1):
-            row = spectral[ys[j], xs]  # (len(xs), N)
-            out[:, j, : len(xs)] = (row if mix is None else row @ mix).T
+            out[:, j, : len(xs)] = spectral[ys[j], xs].T
 
     edges = [round(i * len(ys) / workers) for i in range(workers + 1)]
     _threads(rows, list(zip(edges[:-1], edges[1:])), workers)
@@ -210,7 +213,8 @@ def _threads(fn, tasks: list[tuple], workers: int) -> list:
 def _blur_block(planes: np.ndarray, kf: np.ndarray, wt: np.ndarray, low: bool, workers: int) -> np.ndarray:
     """The channels' spectra (C, fy, fx) of a block's planes: each chunk of
     :data:`CHUNK` planes transformed, multiplied by its kernels and added into the channels
-    (on the threads), the chunks' sums then added in their order, so the result does not
+    (on the threads; elementwise, no matrix products, which would contend with the BLAS's
+    own threads), the chunks' sums then added in their order, so the result does not
     depend on the threads."""
     import scipy.fft as sfft
 
@@ -223,9 +227,11 @@ def _blur_block(planes: np.ndarray, kf: np.ndarray, wt: np.ndarray, low: bool, w
             for q in range(p0, p1):
                 j, c = divmod(q, nc)
                 acc[c] += spec[q - p0] * kf[j]
-        else:  # real weights on the spectra's (re, im) pairs: the channels' sums
+        else:  # each wavelength blurred by its kernel, added to the channels with its weights
             spec *= kf[p0:p1]
-            acc.view(np.float32).reshape(nc, -1)[:] = wt[:, p0:p1] @ spec.view(np.float32).reshape(p1 - p0, -1)
+            for q in range(p0, p1):
+                for c in range(nc):
+                    acc[c] += wt[c, q] * spec[q - p0]
         return acc
 
     n = planes.shape[0]
