@@ -47,6 +47,13 @@ def _why_missed(t: dict, rep: dict) -> str:
             f"{t.get('value', 0):.1f}× of the 10× asked; a coherent ray evaluates all 41 wavelengths"
             " of the stack, Mitsuba's path 4"
         )
+    if i == "camera_overhead":
+        cases = (rep.get("camera") or {}).get("cases", {})
+        over = [f"{n} {c['ratio']:.2f}×" for n, c in cases.items() if c["ratio"] > t["required"]]
+        return (
+            f"{', '.join(over)}; a PSF resolved by the film is one FFT per wavelength (81) per 512-pixel block,"
+            " exactly; other processes' load inflates the render and the camera unevenly"
+        )
     if i == "startup":
         return f"{t.get('value', 0):.1f}× the numpy import, {t['required']:g}× asked"
     if i == "biaxial_cost":
@@ -201,7 +208,7 @@ def markdown(rep: dict, json_path: str = "docs/bench/bench.json") -> str:
         L += [f"> **Warning:** {rep['load']['warning']}.", ""]
 
     # Targets ---------------------------------------------------------------------
-    L += ["## Targets (issues 6, 9, 12, 13, 14, 15 and 16)", ""]
+    L += ["## Targets (issues 6, 9, 12, 13, 14, 15, 16 and 27)", ""]
     rows = []
     for t in rep["targets"]:
         note = _why_missed(t, rep) if t["met"] is False else ""

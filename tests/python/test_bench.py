@@ -137,6 +137,7 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
         "slide_scaling",
         "viewer_drag",
         "viewer_conoscopic",
+        "camera_overhead",
         "latency_preview",
         "latency_converged",
         "latency_rock_preview",
@@ -200,7 +201,7 @@ def test_tiny_benchmark_run_writes_json_and_markdown(tmp_path):
     text = json.dumps(rep, default=run._json_default)  # serialisable
     assert "NaN" not in text
     md = report.markdown(rep)
-    assert "## Targets (issues 6, 9, 12, 13, 14, 15 and 16)" in md and "Mitsuba 3 was not measured" in md
+    assert "## Targets (issues 6, 9, 12, 13, 14, 15, 16 and 27)" in md and "Mitsuba 3 was not measured" in md
     assert "## Biaxial against uniaxial figures (issue 12)" in md and "`muscovite_bxa`" in md
     assert rep["machine"]["cpu_model"] in md
 
@@ -374,7 +375,7 @@ def test_the_parts_are_one_list_and_the_modules_import_no_cycle():
     from bench import parts
 
     names = [p.name for p in parts.PARTS]
-    assert names == ["startup", "biaxial", "rocks", "slide", "viewer", "dtmm", "latency"]
+    assert names == ["startup", "biaxial", "rocks", "slide", "viewer", "camera", "dtmm", "latency"]
     assert {p.name: p.definition for p in parts.PARTS}.items() <= run.DEFINITIONS.items()
     empty = {"load": {"cores": 2}}
     assert [t["id"] for p in parts.PARTS for t in p.targets(empty)] == [t["id"] for t in run.evaluate_targets(empty)][
@@ -399,3 +400,20 @@ def test_the_parts_are_one_list_and_the_modules_import_no_cycle():
             if m not in seen and m in graph:
                 seen.add(m)
                 todo += graph[m]
+
+
+def test_the_camera_part_measures_every_case_and_reports_them():
+    """bench/camera.py on a tiny film: each case's render, camera and ratio, the Markdown
+    rows and the target from them."""
+    from bench import camera as cm
+
+    out = cm.measure(rounds=1, size=48)
+    assert set(out["cases"]) == set(cm.CASES)
+    for c in out["cases"].values():
+        assert c["render_s"] > 0 and c["camera_s"] > 0
+        assert c["ratio"] == pytest.approx((c["render_s"] + c["camera_s"]) / c["render_s"])
+    assert out["cases"]["resolved_blur"]["psf_applied"] == "yes"
+    md = "\n".join(cm.markdown(out))
+    assert md.count("| CIS115") == 2 and "| D5100" in md
+    (t,) = cm.targets({"camera": out})
+    assert t["id"] == "camera_overhead" and t["value"] == max(c["ratio"] for c in out["cases"].values())
