@@ -295,3 +295,17 @@ def test_the_colour_sensor_records_a_bayer_mosaic():
     assert out[y, x, 0] == pytest.approx(m[[y - 1, y - 1, y + 1, y + 1], [x - 1, x + 1, x - 1, x + 1]].mean())
     # and green the mean of its four side neighbours.
     assert out[y, x, 1] == pytest.approx(m[[y - 1, y + 1, y, y], [x, x, x - 1, x + 1]].mean())
+
+
+def test_a_window_of_a_windowed_scene_is_the_scene_a_full_read_gives():
+    """capture renders a window's blocks and halo through the core's quick update of the
+    window (no second read of the scene): the same scene as a full read."""
+    s = Scene(width=64, height=48, method="analytic", supersample=1).replace(
+        window_x=8, window_y=4, window_width=20, window_height=16
+    )
+    quick = C._with_window(s, (4, 0, 40, 30))
+    d = s.to_dict()
+    d["film"].update(window_x=4, window_y=0, window_width=40, window_height=30)
+    full = Scene.from_dict(d)
+    assert quick == full and quick.to_toml() == full.to_toml()
+    assert "window_x" not in C._with_window(s, (0, 0, 64, 48))["film"]  # the whole film: no window

@@ -162,6 +162,31 @@ def test_a_window_of_the_store_equals_a_capture_of_that_window(six, files):
     assert np.abs(xpl[0].astype(int) - xpl[3]).mean() > 5
 
 
+def test_tiles_share_the_read_scene_and_store_what_a_full_read_records(six, files):
+    """A tile's scene is the plan's scene with its polars and window changed by the core's
+    quick update (read once per process, the rock's map and grains' optics shared across
+    the protocol's images): the same scene as a full read of its TOML, and the store holds
+    bit for bit what a capture of the fully read scene records, on every tile of an image
+    of each set (a whole tile grid: the edges, the Bayer ring, the other images' tiles)."""
+    import tomllib
+
+    plan = _plan(files[0], "ppl-xpl-6")
+    for g in (2, 9):
+        _, s, i, angle = plan.protocol.images()[g]
+        stored = zarr.open_array(str(six / s.name / "0"))[i]
+        for ty in range(3):
+            for tx in range(3):
+                x, y, w, h = tx * 32, ty * 32, min(32, 96 - tx * 32), min(32, 72 - ty * 32)
+                quick = scan_scene(plan, g, (x, y, w, h))
+                data = tomllib.loads(plan.slide.scene_toml)
+                data["microscope"].update(s.microscope(angle))
+                data["film"].update(window_x=x, window_y=y, window_width=w, window_height=h)
+                full = Scene.from_dict(data)
+                assert quick == full and quick.to_toml() == full.to_toml()
+                frame = C.capture(full, frame=g)
+                np.testing.assert_array_equal(np.moveaxis(stored[:, y : y + h, x : x + w], 0, -1), frame.rgb)
+
+
 def test_a_custom_protocol_file_and_its_sets(small):
     xpl = zarr.open_array(str(small / "xpl/0"))
     ppl = zarr.open_array(str(small / "ppl/0"))
