@@ -430,9 +430,9 @@ impl Scene {
                     thickness(&key("thickness_um"), s.thickness_um, false)?;
                     birefringent += 1;
                     specimens += 1;
-                    // (the volume tracer's grains are crystals: the rock phases are for prisms)
+                    // (crystals and the isotropic rock phases: garnet, glass, opaques, pores)
                     let sec = section::prepare(s, &key("section"), &spec.film, ctl, |name| {
-                        let id = table.id(&wavelengths_nm, key("grains.mineral"), name, Need::Crystal)?;
+                        let id = table.id(&wavelengths_nm, key("grains.mineral"), name, Need::RockPhase)?;
                         let optic = match &table.materials[id] {
                             Material::Biaxial(b) => b.optic_frame(),
                             _ => Matrix3::identity(),

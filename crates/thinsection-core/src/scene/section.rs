@@ -16,6 +16,11 @@
 //! children carry exactly what their parent did (flux-normalised coefficients, every
 //! child's flux through the boundary referred to its own direction).
 //!
+//! **Grains.** A crystal's tensors, or an isotropic rock phase's index (garnet, glass,
+//! pores: an isotropic medium, its κ attenuating as in the prism mosaic); an opaque phase
+//! absorbs every wave transmitted into it (`Leaves::absorbed`), its surface reflecting by
+//! the Fresnel coefficients of its real index.
+//!
 //! **Bounding the tree.** Transmitted children are kept; a reflected child of power P
 //! below [`TreeLimits::roulette`] survives with probability P/roulette and its power is
 //! raised to `roulette` (Russian roulette: the estimate stays unbiased); children below
@@ -35,6 +40,7 @@ use crate::crystal::{Medium, Mode, Tangential, C};
 use crate::error::{Error, Result};
 use crate::imaging::Imaging;
 use crate::interface::{transmission_isotropic, Interface};
+use crate::material::phases::{attenuating_kappa, IsotropicKind};
 use crate::rock::generate::RockParams;
 use crate::rock::volume::{self, Beyond, CellSpec, Region, Scratch, SurfaceSpec, Volume, V3};
 use crate::rock::{Grain, GrainMap, Labels};
@@ -313,6 +319,8 @@ pub struct Leaves {
     pub bottom_power: f64,
     pub side_power: f64,
     pub incident: f64,
+    /// Power that entered opaque grains (absorbed there).
+    pub absorbed: f64,
 }
 
 /// Per-thread state of the section tracer.
@@ -485,11 +493,28 @@ impl Scene {
         Ok(Some((tp, ts)))
     }
 
+    /// Grain `grain`'s medium at `wl`: a crystal's tensors in the specimen frame, or an
+    /// isotropic rock phase's index with its κ (bounded as the prism mosaic bounds it,
+    /// [`attenuating_kappa`] over the section's thickness).
     fn grain_medium(&self, grain: u32, wl: usize) -> Med {
         let sec = self.section().expect("a section");
         let (material, frame) = sec.map.crystal(grain);
+        if !self.materials[material].is_birefringent() {
+            let k = self.kappa[material][wl][0];
+            let d = 2.0 * sec.volume.half_thickness;
+            let absorption = (k > 0.0).then(|| Matrix3::identity() * attenuating_kappa(k, self.wavelengths_nm[wl], d));
+            return Med { medium: Medium::Isotropic { n: self.indices[material][wl][0] }, absorption };
+        }
         let medium = medium_of(self.indices[material][wl], self.biaxial[material], Some(frame));
         Med { medium, absorption: principal_tensor(&self.kappa[material][wl], &frame) }
+    }
+
+    /// Whether a place is an opaque grain (`material::phases`: no transmitted light at
+    /// thin-section thickness): the tracer absorbs every wave that enters one.
+    fn opaque(&self, place: Place) -> bool {
+        let Place::Grain(r) = place else { return false };
+        let (material, _) = self.section().expect("a section").map.crystal(r.grain);
+        self.materials[material].isotropic_kind() == Some(IsotropicKind::Opaque)
     }
 
     fn place_medium(&self, place: Place, wl: usize, mounts: (f64, f64)) -> Med {
@@ -718,7 +743,12 @@ impl Scene {
             st.leaves.lost += w.power();
             return Ok(());
         };
+        let absorbed = self.opaque(next);
         for (j, child) in transmitted {
+            if absorbed {
+                st.leaves.absorbed += child.power();
+                continue;
+            }
             self.keep(child, w.node, false, j, 1.0, limits.min_power, st);
         }
         for (j, mut child) in reflected {
