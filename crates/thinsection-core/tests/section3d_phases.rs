@@ -19,12 +19,12 @@ fn grain(mineral: &str, euler: [f64; 3], id: u32) -> Grain {
     Grain { mineral: mineral.into(), euler_deg: euler, parent: id, twin: None, input_id: None, input_phase: None }
 }
 
-fn two_phase(seed: u64, grain_size_um: f64, pixel_um: f64) -> RockParams {
+fn two_phase(seed: u64, grain_size_um: f64, size_sigma: f64, pixel_um: f64) -> RockParams {
     let m = |name: &str, mode: f64| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0 };
     RockParams {
         minerals: vec![m("corundum", 0.5), m("quartz", 0.5)],
         grain_size_um,
-        size_sigma: 0.4,
+        size_sigma,
         seed,
         texture: Texture::Uniform,
         twin_spacing_um: 10.0,
@@ -42,8 +42,14 @@ fn the_mid_plane_ids_are_the_regions_the_tracer_walks() {
     // inclined boundary, not a disagreement). Every mid-plane pixel's id is the region
     // the tracer's point location gives there, and the planes ±d/3 (used for the modes)
     // agree too.
-    for (seed, size, side, px) in [(15, 120.0, 46, 1.875), (23, 120.0, 46, 1.875), (3, 200.0, 60, 1.5), (8, 40.0, 96, 1.0)] {
-        let p = two_phase(seed, size, px);
+    for (seed, size, sigma, side, px) in [
+        (15, 120.0, 0.1, 170, 0.5),
+        (15, 120.0, 0.4, 46, 1.875),
+        (23, 120.0, 0.4, 46, 1.875),
+        (3, 200.0, 0.4, 60, 1.5),
+        (8, 40.0, 0.4, 96, 1.0),
+    ] {
+        let p = two_phase(seed, size, sigma, px);
         let (volume, labels, _) = generate(&p, side, px, 30.0, &SurfaceSpec::FLAT, "rock", &thinsection_core::control::UNOBSERVED).unwrap();
         let mut sc = Scratch::default();
         let l = side as f64 * px;
@@ -200,4 +206,35 @@ fn an_opaque_grain_is_black_in_every_setting() {
     assert_eq!(l.top_power, 0.0);
     assert!((l.absorbed / l.incident - (1.0 - reflectance)).abs() < 1e-12, "{} vs {}", l.absorbed / l.incident, 1.0 - reflectance);
     assert!((l.top_power + l.bottom_power + l.side_power + l.lost + l.absorbed - l.incident).abs() < 1e-12 * l.incident);
+}
+
+#[test]
+fn a_face_of_cells_larger_than_the_field_is_inclined_and_meets_the_surfaces_off_its_mid_plane_trace() {
+    // The dtmm peer's rock (bench/dtmm_peer.py: corundum and quartz, 120 µm grains, σ 0.1,
+    // seed 15, a 60 µm field): the seeds fill a box of the map's side and the thickness
+    // plus a large grain above and below (±165 µm here), so the face between two cells
+    // is a plane of any dip. Its traces on the planes z = −d/2, 0, +d/2 are parallel lines
+    // shifted by d/2 · cot(dip) each: a ray crosses the face between the two outer traces,
+    // so the plane-light image changes there (where the face meets the surfaces), not at
+    // the mid-plane trace, and rays either side of the mid-plane trace both cross it.
+    let (side, px) = (170u32, 0.5);
+    let p = two_phase(15, 120.0, 0.1, px);
+    let (volume, _, _) = generate(&p, side, px, 30.0, &SurfaceSpec::FLAT, "rock", &thinsection_core::control::UNOBSERVED).unwrap();
+    // Per plane: the first column of each row whose id differs from the row's first.
+    let trace = |z: f64| -> Vec<Option<f64>> {
+        let lab = volume.plane_labels(side, px, z);
+        let n = side as usize;
+        (0..n).map(|r| (1..n).find(|&c| lab.ids[r * n + c] != lab.ids[r * n]).map(|c| c as f64 * px)).collect()
+    };
+    let (lo, mid, hi) = (trace(-14.9), trace(0.0), trace(14.9));
+    let shifts = |a: &[Option<f64>], b: &[Option<f64>]| -> Vec<f64> {
+        a.iter().zip(b).filter_map(|(x, y)| Some(y.as_ref()? - x.as_ref()?)).collect()
+    };
+    let (s1, s2) = (shifts(&lo, &mid), shifts(&mid, &hi));
+    assert!(s1.len() > 20 && s2.len() > 20, "the mid-plane holds a boundary across the field: {} {}", s1.len(), s2.len());
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    println!("trace shift per 14.9 µm of height: {:.2} and {:.2} µm", mean(&s1), mean(&s2));
+    // A plane: equal shifts (within a pixel), and far from vertical (more than 5 µm).
+    assert!((mean(&s1) - mean(&s2)).abs() < 2.0 * px, "{} {}", mean(&s1), mean(&s2));
+    assert!(mean(&s1).abs() > 5.0, "{}", mean(&s1));
 }

@@ -330,131 +330,7 @@ impl Scene {
         mineral::check_all(&spec.minerals, "minerals").map_err(|e| Error::Scene(e.to_string()))?;
         let mut table = MaterialTable::new(&spec.minerals);
 
-        let half_width = 0.5 * spec.film.field_of_view_um;
-        let mut specimen_offset_um = (0.0, 0.0);
-        let mut layers = Vec::with_capacity(spec.layers.len());
-        let mut tube = Vec::new();
-        let mut birefringent = 0;
-        let mut specimens = 0;
-        for (i, l) in spec.layers.iter().enumerate() {
-            let key = |field: &str| format!("layers[{i}].{field}");
-            layers.push(match l {
-                LayerSpec::Isotropic { material, thickness_um, .. } => {
-                    thickness(&key("thickness_um"), *thickness_um, false)?;
-                    let id = table.id(&wavelengths_nm, key("material"), material, Need::Medium)?;
-                    if table.materials[id].is_birefringent() {
-                        return Err(Error::param(key("material"), material, "is birefringent: use a crystal layer"));
-                    }
-                    Layer::Uniform { material: id, frame: None, thickness_um: *thickness_um }
-                }
-                LayerSpec::Crystal { material, thickness_um, axis, on_stage, .. } => {
-                    thickness(&key("thickness_um"), *thickness_um, false)?;
-                    axis.validate(&key("axis"))?;
-                    let id = table.id(&wavelengths_nm, key("material"), material, Need::Crystal)?;
-                    birefringent += 1;
-                    if !*on_stage {
-                        tube.push((id, frame_of_axis(axis.axis(0.0)), *thickness_um));
-                        continue;
-                    }
-                    Layer::Uniform { material: id, frame: Some(frame_of_axis(axis.axis(spec.stage_deg))), thickness_um: *thickness_um }
-                }
-                LayerSpec::Specimen { material, axis, frame, shape, .. } => {
-                    axis.validate(&key("axis"))?;
-                    let id = table.id(&wavelengths_nm, key("material"), material, Need::Crystal)?;
-                    birefringent += 1;
-                    specimens += 1;
-                    let frame = match frame {
-                        Some(rows) => checked_frame(&key("frame"), rows)?,
-                        None => frame_of_axis(axis.axis(0.0)),
-                    };
-                    match *shape {
-                        Shape::Plate { thickness_um } => {
-                            thickness(&key("shape.thickness_um"), thickness_um, false)?;
-                            Layer::Specimen(Box::new(Plate { material: id, frame, thickness_um }))
-                        }
-                        Shape::Wedge { angle_deg, edge_thickness_um } => {
-                            if !(angle_deg.is_finite() && angle_deg > 0.0 && angle_deg < 45.0) {
-                                return Err(Error::param(key("shape.angle_deg"), angle_deg, "a wedge angle must be in (0, 45) degrees"));
-                            }
-                            thickness(&key("shape.edge_thickness_um"), edge_thickness_um, true)?;
-                            Layer::Specimen(Box::new(Wedge {
-                                material: id,
-                                frame,
-                                tan_angle: angle_deg.to_radians().tan(),
-                                edge_thickness_um,
-                                edge_x_um: -half_width,
-                            }))
-                        }
-                    }
-                }
-                LayerSpec::Rock { thickness_um, grains, conoscopic_point_um, .. } => {
-                    thickness(&key("thickness_um"), *thickness_um, false)?;
-                    if let Some(p) = conoscopic_point_um {
-                        let k = key("conoscopic_point_um");
-                        let (hx, hy) = (half_width, half_width * spec.film.height as f64 / spec.film.width as f64);
-                        if !spec.optics.is_conoscopic() {
-                            return Err(Error::param(k, format!("{p:?}"), "is used only in conoscopy"));
-                        }
-                        if !(p[0].abs() <= hx && p[1].abs() <= hy) {
-                            return Err(Error::param(
-                                k,
-                                format!("{p:?}"),
-                                format!("must lie in the field of view: |x| ≤ {hx}, |y| ≤ {hy} µm"),
-                            ));
-                        }
-                        specimen_offset_um = (p[0], p[1]);
-                    }
-                    birefringent += 1;
-                    specimens += 1;
-                    let (labels, table_of_grains) = match grains {
-                        RockGrains::Generated(p) => {
-                            let (side, pixel_um) = rock_generate::map_geometry(&spec.film, p.pixel_um, &key("grains"))?;
-                            match ctl {
-                                Some(ctl) => rock_generate::shared(p, side, pixel_um, &key("grains"), ctl)?,
-                                None => rock_generate::stand_in(p, side, pixel_um, &key("grains"))?,
-                            }
-                        }
-                        RockGrains::Map { labels, table } => (labels.clone(), table.clone()),
-                    };
-                    let map = GrainMap::new(labels, table_of_grains, *thickness_um, &key("grains"), |name| {
-                        let id = table.id(&wavelengths_nm, key("grains.mineral"), name, Need::RockPhase)?;
-                        let optic = match &table.materials[id] {
-                            Material::Biaxial(b) => b.optic_frame(),
-                            _ => Matrix3::identity(),
-                        };
-                        Ok((id, optic))
-                    })?;
-                    Layer::Specimen(Box::new(map))
-                }
-                LayerSpec::Section(s) => {
-                    thickness(&key("thickness_um"), s.thickness_um, false)?;
-                    birefringent += 1;
-                    specimens += 1;
-                    // (crystals and the isotropic rock phases: garnet, glass, opaques, pores)
-                    let sec = section::prepare(s, &key("section"), &spec.film, ctl, |name| {
-                        let id = table.id(&wavelengths_nm, key("grains.mineral"), name, Need::RockPhase)?;
-                        let optic = match &table.materials[id] {
-                            Material::Biaxial(b) => b.optic_frame(),
-                            _ => Matrix3::identity(),
-                        };
-                        Ok((id, optic))
-                    })?;
-                    if let Some(p) = s.conoscopic_point_um {
-                        if !spec.optics.is_conoscopic() {
-                            return Err(Error::param(key("conoscopic_point_um"), format!("{p:?}"), "is used only in conoscopy"));
-                        }
-                        specimen_offset_um = (p[0], p[1]);
-                    }
-                    Layer::Specimen(Box::new(sec))
-                }
-            });
-        }
-        if birefringent > MAX_BIREFRINGENT_LAYERS {
-            return Err(Error::param("layers", birefringent, format!("at most {MAX_BIREFRINGENT_LAYERS} birefringent layers")));
-        }
-        if specimens > 1 {
-            return Err(Error::param("layers", specimens, "at most one specimen layer"));
-        }
+        let (layers, tube, specimen_offset_um) = prepare_layers(&spec, &wavelengths_nm, &mut table, ctl)?;
 
         // The source's relative power on the grid (SampledSpectrum checks length and values).
         let weights = match &spec.source {
@@ -627,6 +503,140 @@ impl Scene {
     pub fn polarizers(&self) -> Polars {
         self.polars
     }
+}
+
+/// A scene's layers prepared (their materials added to `table`; a rock generated through
+/// `ctl`, or only checked without it), the tube's plates (material, frame, thickness) and
+/// the specimen's offset (conoscopy's point on a rock).
+#[allow(clippy::type_complexity)]
+fn prepare_layers(
+    spec: &SceneSpec,
+    wavelengths_nm: &[f64],
+    table: &mut MaterialTable<'_>,
+    ctl: Option<&Control>,
+) -> Result<(Vec<Layer>, Vec<(usize, Matrix3<f64>, f64)>, (f64, f64))> {
+    let half_width = 0.5 * spec.film.field_of_view_um;
+    let mut specimen_offset_um = (0.0, 0.0);
+    let mut layers = Vec::with_capacity(spec.layers.len());
+    let mut tube = Vec::new();
+    let mut birefringent = 0;
+    let mut specimens = 0;
+    for (i, l) in spec.layers.iter().enumerate() {
+        let key = |field: &str| format!("layers[{i}].{field}");
+        layers.push(match l {
+            LayerSpec::Isotropic { material, thickness_um, .. } => {
+                thickness(&key("thickness_um"), *thickness_um, false)?;
+                let id = table.id(wavelengths_nm, key("material"), material, Need::Medium)?;
+                if table.materials[id].is_birefringent() {
+                    return Err(Error::param(key("material"), material, "is birefringent: use a crystal layer"));
+                }
+                Layer::Uniform { material: id, frame: None, thickness_um: *thickness_um }
+            }
+            LayerSpec::Crystal { material, thickness_um, axis, on_stage, .. } => {
+                thickness(&key("thickness_um"), *thickness_um, false)?;
+                axis.validate(&key("axis"))?;
+                let id = table.id(wavelengths_nm, key("material"), material, Need::Crystal)?;
+                birefringent += 1;
+                if !*on_stage {
+                    tube.push((id, frame_of_axis(axis.axis(0.0)), *thickness_um));
+                    continue;
+                }
+                Layer::Uniform { material: id, frame: Some(frame_of_axis(axis.axis(spec.stage_deg))), thickness_um: *thickness_um }
+            }
+            LayerSpec::Specimen { material, axis, frame, shape, .. } => {
+                axis.validate(&key("axis"))?;
+                let id = table.id(wavelengths_nm, key("material"), material, Need::Crystal)?;
+                birefringent += 1;
+                specimens += 1;
+                let frame = match frame {
+                    Some(rows) => checked_frame(&key("frame"), rows)?,
+                    None => frame_of_axis(axis.axis(0.0)),
+                };
+                match *shape {
+                    Shape::Plate { thickness_um } => {
+                        thickness(&key("shape.thickness_um"), thickness_um, false)?;
+                        Layer::Specimen(Box::new(Plate { material: id, frame, thickness_um }))
+                    }
+                    Shape::Wedge { angle_deg, edge_thickness_um } => {
+                        if !(angle_deg.is_finite() && angle_deg > 0.0 && angle_deg < 45.0) {
+                            return Err(Error::param(key("shape.angle_deg"), angle_deg, "a wedge angle must be in (0, 45) degrees"));
+                        }
+                        thickness(&key("shape.edge_thickness_um"), edge_thickness_um, true)?;
+                        Layer::Specimen(Box::new(Wedge {
+                            material: id,
+                            frame,
+                            tan_angle: angle_deg.to_radians().tan(),
+                            edge_thickness_um,
+                            edge_x_um: -half_width,
+                        }))
+                    }
+                }
+            }
+            LayerSpec::Rock { thickness_um, grains, conoscopic_point_um, .. } => {
+                thickness(&key("thickness_um"), *thickness_um, false)?;
+                if let Some(p) = conoscopic_point_um {
+                    let k = key("conoscopic_point_um");
+                    let (hx, hy) = (half_width, half_width * spec.film.height as f64 / spec.film.width as f64);
+                    if !spec.optics.is_conoscopic() {
+                        return Err(Error::param(k, format!("{p:?}"), "is used only in conoscopy"));
+                    }
+                    if !(p[0].abs() <= hx && p[1].abs() <= hy) {
+                        return Err(Error::param(k, format!("{p:?}"), format!("must lie in the field of view: |x| ≤ {hx}, |y| ≤ {hy} µm")));
+                    }
+                    specimen_offset_um = (p[0], p[1]);
+                }
+                birefringent += 1;
+                specimens += 1;
+                let (labels, table_of_grains) = match grains {
+                    RockGrains::Generated(p) => {
+                        let (side, pixel_um) = rock_generate::map_geometry(&spec.film, p.pixel_um, &key("grains"))?;
+                        match ctl {
+                            Some(ctl) => rock_generate::shared(p, side, pixel_um, &key("grains"), ctl)?,
+                            None => rock_generate::stand_in(p, side, pixel_um, &key("grains"))?,
+                        }
+                    }
+                    RockGrains::Map { labels, table } => (labels.clone(), table.clone()),
+                };
+                let map = GrainMap::new(labels, table_of_grains, *thickness_um, &key("grains"), |name| {
+                    let id = table.id(wavelengths_nm, key("grains.mineral"), name, Need::RockPhase)?;
+                    let optic = match &table.materials[id] {
+                        Material::Biaxial(b) => b.optic_frame(),
+                        _ => Matrix3::identity(),
+                    };
+                    Ok((id, optic))
+                })?;
+                Layer::Specimen(Box::new(map))
+            }
+            LayerSpec::Section(s) => {
+                thickness(&key("thickness_um"), s.thickness_um, false)?;
+                birefringent += 1;
+                specimens += 1;
+                // (crystals and the isotropic rock phases: garnet, glass, opaques, pores)
+                let sec = section::prepare(s, &key("section"), &spec.film, ctl, |name| {
+                    let id = table.id(wavelengths_nm, key("grains.mineral"), name, Need::RockPhase)?;
+                    let optic = match &table.materials[id] {
+                        Material::Biaxial(b) => b.optic_frame(),
+                        _ => Matrix3::identity(),
+                    };
+                    Ok((id, optic))
+                })?;
+                if let Some(p) = s.conoscopic_point_um {
+                    if !spec.optics.is_conoscopic() {
+                        return Err(Error::param(key("conoscopic_point_um"), format!("{p:?}"), "is used only in conoscopy"));
+                    }
+                    specimen_offset_um = (p[0], p[1]);
+                }
+                Layer::Specimen(Box::new(sec))
+            }
+        });
+    }
+    if birefringent > MAX_BIREFRINGENT_LAYERS {
+        return Err(Error::param("layers", birefringent, format!("at most {MAX_BIREFRINGENT_LAYERS} birefringent layers")));
+    }
+    if specimens > 1 {
+        return Err(Error::param("layers", specimens, "at most one specimen layer"));
+    }
+    Ok((layers, tube, specimen_offset_um))
 }
 
 /// F diag(p) Fᵀ: a tensor of principal components `p` along the columns of `frame`;
