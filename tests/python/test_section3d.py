@@ -112,3 +112,18 @@ def test_the_cli_renders_a_volume_rock_and_takes_its_keys(tmp_path, capsys):
     rc = cli.main(["render", str(p), "-o", str(tmp_path / "w.png"), "--set", "microscope.focus_um=5000"])
     err = capsys.readouterr().err
     assert rc != 0 and "microscope.focus_um = 5000" in err and "Traceback" not in err
+
+
+def test_a_volume_rock_takes_isotropic_and_opaque_phases():
+    # Garnet (almandine) and magnetite beside quartz: the isotropic and opaque rock phases
+    # are grains of a volume rock (scene file to image); the magnetite is black (exactly 0
+    # where a column is magnetite through the thickness), the rest lit.
+    text = (
+        VOLUME.replace("{ quartz = 0.5, corundum = 0.5 }", "{ almandine = 0.4, quartz = 0.4, magnetite = 0.2 }")
+        .replace("focus_um = 8\n", "")
+        .replace("roughness_um = 0.1\nroughness_length_um = 5\n", "")
+    )
+    s = Scene.from_toml(text)
+    img = np.asarray(render(s, threads=2).spectral)
+    assert np.isfinite(img).all() and (img >= 0).all()
+    assert (img == 0).any() and img.max() > 0.5
