@@ -184,6 +184,15 @@ def grains(scene: Scene) -> Grains:
             "euler_deg": [float(a) for a in g["euler_deg"]],
             "input_id": g.get("input_id"),  # an imported grain's id in its label image (else None)
             "input_phase": g.get("input_phase"),  # an EBSD grain's phase as its file names it
+            # grain features (docs/rocks.md#ground-truth): what the entry is and its truth
+            "feature": str(g.get("feature", "host" if int(g["parent"]) == i else "twin")),
+            "source": int(g.get("source", i)),  # the grain or twin member it was split from
+            "host_mineral": str(raw[int(g["parent"])]["mineral"]),
+            "subgrain": g.get("subgrain"),
+            "zone": g.get("zone"),
+            "an": g.get("an"),  # mol %, zoning shells only
+            "bend_deg": float(g.get("bend_deg", 0.0)),  # undulose turn about the section normal
+            "misorientation_deg": float(g.get("misorientation_deg", 0.0)),  # subgrain's turn
             "c_axis": _unit(c_axis),
             "c_axis_film": _unit(turn @ c_axis),
             "optic_axes": _optic_axes(str(g["mineral"]), principal, custom),
@@ -192,7 +201,8 @@ def grains(scene: Scene) -> Grains:
             "area_um2": float(counts[i]) * px * px,
         }
         table.append(entry)
-        by_mineral[entry["mineral"]] = by_mineral.get(entry["mineral"], 0) + int(counts[i])
+        # modes by the grain's mineral (a zoned plagioclase's shells count as the grain's)
+        by_mineral[entry["host_mineral"]] = by_mineral.get(entry["host_mineral"], 0) + int(counts[i])
     total = max(int(ids.size), 1)
     modes = {k: v / total for k, v in sorted(by_mineral.items())}
     field_um = (px * int(f["width"]), px * int(f["height"]))

@@ -110,7 +110,7 @@ def test_store_reads_back_with_ome_zarr_and_the_angle_is_a_real_axis(six):
         angles = translation["translation"][0] + scale["scale"][0] * np.arange(6)
         np.testing.assert_allclose(angles, [0, 18, 36, 54, 72, 90])
         labels = {n.metadata["name"]: n for n in nodes if any(isinstance(s, Label) for s in n.specs)}
-        assert set(labels) == {"grains", "twins", "minerals"}
+        assert set(labels) == {"grains", "twins", "minerals", "features"}
         minerals = labels["minerals"].metadata["properties"]
         assert {v.get("mineral") for v in minerals.values()} == {None, "albite", "orthoclase", "quartz"}
         assert labels["twins"].metadata["properties"][2]["meaning"] == "twin lamellae"

@@ -178,7 +178,8 @@ impl PySceneFile {
     /// A rock's ground truth: the grain id under each film pixel's centre (uint32, height
     /// × width, row 0 at the top, after the stage rotation; 2³²−1 where there is none, or
     /// in conoscopy) and the grain table (per id: parent, twin law, mineral, Euler angles,
-    /// the c axis and the principal axes in the sample frame). `None` for other specimens.
+    /// the feature kind and its ground truth, the c axis and the principal axes in the
+    /// sample frame). `None` for other specimens.
     #[allow(clippy::type_complexity)]
     fn grains<'py>(&self, py: Python<'py>) -> PyResult<Option<(Bound<'py, PyArray2<u32>>, Vec<Bound<'py, PyDict>>)>> {
         let scene = guard(|| self.inner.build())?;
@@ -199,6 +200,22 @@ impl PySceneFile {
             d.set_item("euler_deg", g.euler_deg.to_vec())?;
             d.set_item("input_id", g.input_id)?;
             d.set_item("input_phase", g.input_phase.as_deref())?;
+            // The ground truth of grain features (rock::features): host and twin otherwise.
+            match map.domains().map(|ds| ds[i]) {
+                Some(dm) => {
+                    d.set_item("feature", dm.kind.name())?;
+                    d.set_item("source", dm.source)?;
+                    d.set_item("subgrain", dm.subgrain)?;
+                    d.set_item("zone", dm.zone)?;
+                    d.set_item("an", dm.an)?;
+                    d.set_item("bend_deg", dm.bend_deg)?;
+                    d.set_item("misorientation_deg", dm.misorientation_deg)?;
+                }
+                None => {
+                    d.set_item("feature", if g.parent as usize == i { "host" } else { "twin" })?;
+                    d.set_item("source", i)?;
+                }
+            }
             d.set_item("c_axis", vec![c.x, c.y, c.z])?;
             d.set_item("principal_axes", (0..3).map(|j| vec![frame[(0, j)], frame[(1, j)], frame[(2, j)]]).collect::<Vec<_>>())?;
             table.push(d);

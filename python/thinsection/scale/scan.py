@@ -56,8 +56,11 @@ from thinsection.scene import Scene
 __all__ = ["PROTOCOLS", "Protocol", "ProtocolSet", "ScanError", "ScanResult", "load_protocol", "scan", "scan_scene"]
 
 FORMAT = 1
-LABELS = ("grains", "twins", "minerals")
-LABEL_DTYPES = {"grains": "uint32", "twins": "uint8", "minerals": "uint16"}
+LABELS = ("grains", "twins", "minerals", "features")
+LABEL_DTYPES = {"grains": "uint32", "twins": "uint8", "minerals": "uint16", "features": "uint8"}
+FEATURE_CODES = ("host", "twin", "subgrain", "undulose", "zone")
+"""The ``features`` label layer: code k + 1 for an entry of kind FEATURE_CODES[k] (0: no
+grain); the codes of rock::features::Kind plus one."""
 ANALYZERS = ("crossed", "parallel", "out")
 
 
@@ -288,6 +291,8 @@ def _write_labels_metadata(root: Any, plan: ScanPlan, minerals: list[str]) -> No
         ],
         "minerals": [{"label-value": 0, "meaning": "no grain"}]
         + [{"label-value": i + 1, "mineral": m} for i, m in enumerate(minerals)],
+        "features": [{"label-value": 0, "meaning": "no grain"}]
+        + [{"label-value": i + 1, "meaning": k} for i, k in enumerate(FEATURE_CODES)],
     }
     for s in plan.protocol.sets:
         lg = root[s.name]["labels"]
@@ -302,11 +307,12 @@ def _write_labels_metadata(root: Any, plan: ScanPlan, minerals: list[str]) -> No
 
 
 def _minerals(scene: Scene) -> list[str]:
-    """The mineral classes: the minerals of the grain table, in name order."""
+    """The mineral classes: the grains' minerals (a zoned plagioclase's shells with their
+    grain's), in name order."""
     from thinsection import rocks
 
     first = scene.replace(**_slide._first_window(1, scene["film"]["width"], scene["film"]["height"]))
-    return sorted({g["mineral"] for g in rocks.grains(first).table})
+    return sorted({g["host_mineral"] for g in rocks.grains(first).table})
 
 
 def _create_store(path: Path, plan: ScanPlan, lock: dict, minerals: list[str]) -> None:
@@ -421,10 +427,14 @@ def _label_arrays(scene: Scene, minerals: list[str]) -> tuple[dict[str, np.ndarr
     index = {m: i + 1 for i, m in enumerate(minerals)}
     mineral_of = np.zeros(n + 1, dtype=np.uint16)
     twin_of = np.zeros(n + 1, dtype=np.uint8)
+    feature_of = np.zeros(n + 1, dtype=np.uint8)
     hosts = {e["parent"] for e in table if e["twin"] is not None}
     for k, e in enumerate(table):
-        mineral_of[k + 1] = index[e["mineral"]]
-        twin_of[k + 1] = 2 if e["twin"] is not None else (1 if e["id"] in hosts else 0)
+        mineral_of[k + 1] = index[e["host_mineral"]]
+        # a domain lies in its source's lamella: the twin layer follows the source entry
+        src = table[e["source"]]
+        twin_of[k + 1] = 2 if src["twin"] is not None else (1 if src["id"] in hosts else 0)
+        feature_of[k + 1] = FEATURE_CODES.index(e["feature"]) + 1
     ids = gr.ids.astype(np.int64)
     label = np.where(ids == rocks.NO_GRAIN, 0, ids + 1)
     counts = np.bincount(label.ravel(), minlength=n + 1)
@@ -432,6 +442,7 @@ def _label_arrays(scene: Scene, minerals: list[str]) -> tuple[dict[str, np.ndarr
         "grains": label.astype(np.uint32),
         "twins": twin_of[label],
         "minerals": mineral_of[label],
+        "features": feature_of[label],
     }
     return arrays, {int(k) - 1: int(c) for k, c in enumerate(counts) if k > 0 and c}
 
@@ -631,6 +642,7 @@ def _render(
 TABLE_COLUMNS = (
     "id", "label", "parent", "twin", "mineral", "mineral_label", "phi1", "Phi", "phi2",
     "c_axis_x", "c_axis_y", "c_axis_z", "area_px", "area_um2",
+    "feature", "source", "an", "bend_deg", "misorientation_deg",
 )  # fmt: skip
 
 
@@ -653,7 +665,7 @@ def _write_table(store: Path, plan: ScanPlan, minerals: list[str]) -> None:
     rows, entries = [], []
     for k, e in enumerate(table):
         area = counts.get(k, 0)
-        e = {**e, "label": k + 1, "mineral_label": index[e["mineral"]], "area_px": area, "area_um2": area * px * px}
+        e = {**e, "label": k + 1, "mineral_label": index[e["host_mineral"]], "area_px": area, "area_um2": area * px * px}
         e.pop("c_axis_film", None)  # the stage does not turn in a scan
         entries.append(e)
         rows.append(
@@ -663,11 +675,16 @@ def _write_table(store: Path, plan: ScanPlan, minerals: list[str]) -> None:
                 e["parent"],
                 e["twin"] or "",
                 e["mineral"],
-                index[e["mineral"]],
+                index[e["host_mineral"]],
                 *e["euler_deg"],
                 *e["c_axis"],
                 area,
                 area * px * px,
+                e["feature"],
+                e["source"],
+                "" if e["an"] is None else e["an"],
+                e["bend_deg"],
+                e["misorientation_deg"],
             ]
         )
     buf = _stdio.StringIO()
@@ -675,7 +692,8 @@ def _write_table(store: Path, plan: ScanPlan, minerals: list[str]) -> None:
     w.writerow(TABLE_COLUMNS)
     w.writerows(rows)
     doc = {
-        "labels": "grains label = id + 1 (0: no grain); minerals label = mineral_label",
+        "labels": "grains label = id + 1 (0: no grain); minerals label = mineral_label; "
+        "features label = 1 host, 2 twin, 3 subgrain, 4 undulose, 5 zone (0: no grain)",
         "pixel_um": px,
         "minerals": minerals,
         "table": entries,

@@ -10,6 +10,7 @@ use crate::error::{did_you_mean, Error, Result};
 use crate::illuminant::NAMES as ILLUMINANT_NAMES;
 use crate::material::{self, registry};
 use crate::quote::show_number;
+use crate::rock::features;
 use crate::rock::generate::MAX_ASPECT;
 use crate::rock::twins::{self, TwinLaw};
 use crate::scene::mineral::{self, MineralSpec};
@@ -45,6 +46,9 @@ pub(super) enum Checked {
     Modes(Vec<(String, f64)>),
     Twins(Vec<(String, String)>),
     Aspects(Vec<(String, f64)>),
+    /// A table of minerals and numbers (`rock.undulose`, `rock.subgrains`).
+    Rates(Vec<(String, f64)>),
+    Zoning(Vec<(String, crate::rock::features::Zoning)>),
     Phases(Vec<(String, String)>),
     F(f64),
     U(u64),
@@ -364,6 +368,15 @@ pub(super) fn check(key: &Key, path: &str, v: &Value, minerals: &[MineralSpec]) 
         Kind::Modes => modes(path, v, minerals).map(Checked::Modes),
         Kind::Twins => twin_laws(path, v, minerals).map(Checked::Twins),
         Kind::Aspects => aspects(path, v, minerals).map(Checked::Aspects),
+        Kind::Undulose => {
+            rates(path, v, minerals, features::MAX_UNDULOSE_DEG_PER_MM, "an undulose rate", "degrees per mm", "{ quartz = 20 }")
+                .map(Checked::Rates)
+        }
+        Kind::Subgrains => {
+            rates(path, v, minerals, features::MAX_SUBGRAIN_SPREAD_DEG, "a subgrain misorientation spread", "degrees", "{ quartz = 3 }")
+                .map(Checked::Rates)
+        }
+        Kind::Zoning => zoning(path, v, minerals).map(Checked::Zoning),
         Kind::Phases => phase_minerals(path, v, minerals).map(Checked::Phases),
         Kind::Vector => {
             let xyz: Option<Vec<f64>> = match v {
@@ -511,6 +524,83 @@ pub(super) fn aspects(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result
                 Some(a),
                 format!("an aspect (length / width) must be a number in [1, {}] (1: equant)", show_number(MAX_ASPECT)),
             )),
+        },
+        (|a: &str, b: &str| a == b, given_twice),
+    )
+}
+
+/// `rock.undulose`, `rock.subgrains`: minerals and a number in [0, `hi`] (`what` in
+/// `unit`, e.g. `example`).
+fn rates(path: &str, v: &Value, minerals: &[MineralSpec], hi: f64, what: &str, unit: &str, example: &str) -> Result<Vec<(String, f64)>> {
+    mineral_table(
+        path,
+        v,
+        true,
+        &format!("minerals and {what}s ({unit}), e.g. {example}"),
+        |key, name| material_name(key, &Value::Str(name.into()), true, minerals),
+        |key, a, _| match a.as_f64() {
+            Some(x) if x.is_finite() && (0.0..=hi).contains(&x) => Ok(x),
+            _ => Err(key_err(key, Some(a), format!("{what} must be a number in [0, {}] {unit}", show_number(hi)))),
+        },
+        (|a: &str, b: &str| a == b, given_twice),
+    )
+}
+
+/// `rock.zoning`: plagioclases and their zoning, each
+/// `{ core_an = 70, rim_an = 40, profile = "normal", bands = 6 }`.
+fn zoning(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String, features::Zoning)>> {
+    const USAGE: &str =
+        "{ core_an = 70, rim_an = 40, profile = 'normal', bands = 6 } (An in mol %, profile normal, reverse or oscillatory, 1-50 bands)";
+    mineral_table(
+        path,
+        v,
+        true,
+        &format!("plagioclases and their zoning, e.g. {{ labradorite = {USAGE} }}"),
+        |key, name| {
+            let n = material_name(key, &Value::Str(name.into()), true, minerals)?;
+            if !features::is_plagioclase(&n) {
+                return Err(key_err(key, None, "only a plagioclase (albite … anorthite, plagioclase_anNN) is zoned"));
+            }
+            Ok(n)
+        },
+        |key, z, _| {
+            let Value::Table(t) = z else { return Err(key_err(key, Some(z), format!("must be a table {USAGE}"))) };
+            let allowed = ["core_an", "rim_an", "profile", "bands"];
+            if let Some((k, _)) = t.iter().find(|(k, _)| !allowed.contains(&k.as_str())) {
+                let hint = did_you_mean(k, allowed);
+                return Err(key_err(format!("{key}.{}", show_key(k)), None, format!("unknown key{hint}: give {}", allowed.join(", "))));
+            }
+            let need = |k: &str| get(t, k).ok_or_else(|| key_err(format!("{key}.{k}"), None, format!("is missing: give {USAGE}")));
+            let an = |k: &str| -> Result<f64> {
+                let x = need(k)?;
+                x.as_f64()
+                    .filter(|a| a.is_finite() && (0.0..=100.0).contains(a))
+                    .ok_or_else(|| key_err(format!("{key}.{k}"), Some(x), "an anorthite content must be a number in [0, 100] mol %"))
+            };
+            let (core_an, rim_an) = (an("core_an")?, an("rim_an")?);
+            let pv = need("profile")?;
+            let profile = match pv {
+                Value::Str(s) => features::Profile::named(s),
+                _ => None,
+            }
+            .ok_or_else(|| key_err(format!("{key}.profile"), Some(pv), "must be one of 'normal', 'reverse', 'oscillatory'"))?;
+            let bv = need("bands")?;
+            let bands = match bv.as_f64() {
+                Some(b) if b.fract() == 0.0 && (1.0..=features::MAX_BANDS as f64).contains(&b) => b as u32,
+                _ => {
+                    return Err(key_err(
+                        format!("{key}.bands"),
+                        Some(bv),
+                        format!("the number of shells must be an integer 1-{}", features::MAX_BANDS),
+                    ))
+                }
+            };
+            let z = features::Zoning { core_an, rim_an, profile, bands };
+            z.validate(key).map_err(|e| match e {
+                Error::BadParameter { name, value, allowed } => Error::Key { key: name, value: Some(value), message: allowed },
+                e => e,
+            })?;
+            Ok(z)
         },
         (|a: &str, b: &str| a == b, given_twice),
     )

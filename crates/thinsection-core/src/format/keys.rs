@@ -133,6 +133,8 @@ pub struct RockKeys {
     pub aspect: Vec<(String, f64)>,
     /// Azimuth of the laths' length (degrees); `None`: uniform.
     pub lineation_deg: Option<f64>,
+    /// Grain-internal features (undulose, subgrains, zoning).
+    pub features: crate::rock::features::Features,
     pub twin_spacing_um: f64,
     pub twin_fraction: f64,
     pub grain_size_um: f64,
@@ -207,6 +209,16 @@ impl Serialize for RockKeys {
             if let Some(a) = self.lineation_deg {
                 m.serialize_entry("lineation_deg", &a)?;
             }
+            let f = &self.features;
+            if !f.undulose.is_empty() {
+                m.serialize_entry("undulose", &Pairs(&f.undulose))?;
+            }
+            if !f.subgrains.is_empty() {
+                m.serialize_entry("subgrains", &Pairs(&f.subgrains))?;
+            }
+            if !f.zoning.is_empty() {
+                m.serialize_entry("zoning", &Pairs(&f.zoning))?;
+            }
             m.serialize_entry("twin_spacing_um", &self.twin_spacing_um)?;
             m.serialize_entry("twin_fraction", &self.twin_fraction)?;
             m.serialize_entry("grain_size_um", &self.grain_size_um)?;
@@ -265,6 +277,7 @@ impl RockKeys {
             twin_fraction: self.twin_fraction,
             pixel_um: self.pixel_um,
             lineation_deg: self.lineation_deg,
+            features: Box::new(self.features.clone()),
         }
     }
 }

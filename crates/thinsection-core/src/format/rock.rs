@@ -14,8 +14,11 @@ use std::sync::Arc;
 
 use super::schema;
 /// The generator's keys (not used by an imported map).
-pub(super) const GENERATOR_KEYS: [&str; 13] = [
+pub(super) const GENERATOR_KEYS: [&str; 16] = [
     "minerals",
+    "undulose",
+    "subgrains",
+    "zoning",
     "twins",
     "aspect",
     "lineation_deg",
@@ -110,6 +113,7 @@ pub(super) fn read_rock(
         return Err(key_err(format!("rock.aspect.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
     }
     let lineation_deg = t.opt_f("lineation_deg")?;
+    let features = read_features(t, &minerals)?;
     let texture = t.s("texture")?;
     let fibre_keys = ["texture_axis", "crystal_axis", "kappa"];
     let vector = |k: &str| -> Result<[f64; 3]> {
@@ -135,6 +139,7 @@ pub(super) fn read_rock(
         twins,
         aspect,
         lineation_deg,
+        features,
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
         grain_size_um: t.f("grain_size_um")?,
@@ -154,6 +159,34 @@ pub(super) fn read_rock(
         misorientation_deg: None,
         map: None,
     })
+}
+
+/// `rock.undulose`, `rock.subgrains` and `rock.zoning`, each mineral one of `minerals`.
+fn read_features(t: &Tab, minerals: &[(String, f64)]) -> Result<crate::rock::features::Features> {
+    let mut f = crate::rock::features::Features::default();
+    for k in ["undulose", "subgrains", "zoning"] {
+        let names: Vec<String> = match t.get(k)? {
+            Some(Checked::Rates(r)) => {
+                let names = r.iter().map(|(m, _)| m.clone()).collect();
+                if k == "undulose" {
+                    f.undulose = r;
+                } else {
+                    f.subgrains = r;
+                }
+                names
+            }
+            Some(Checked::Zoning(z)) => {
+                let names = z.iter().map(|(m, _)| m.clone()).collect();
+                f.zoning = z;
+                names
+            }
+            _ => Vec::new(),
+        };
+        if let Some(m) = names.iter().find(|m| !minerals.iter().any(|(n, _)| n == *m)) {
+            return Err(key_err(format!("rock.{k}.{m}"), None, format!("{m} is not one of rock.minerals")));
+        }
+    }
+    Ok(f)
 }
 
 /// Reads an imported map's `[rock]`: `labels` + `table` (a label image, decoded by
@@ -209,6 +242,7 @@ pub(super) fn read_imported_rock(
         twins: Vec::new(),
         aspect: Vec::new(),
         lineation_deg: None,
+        features: Default::default(),
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
         grain_size_um: t.f("grain_size_um")?,

@@ -70,6 +70,12 @@ pub enum Kind {
     Twins,
     /// A table of minerals and their grains' aspect ratios (length / width).
     Aspects,
+    /// A table of minerals and their undulose rates (degrees per mm).
+    Undulose,
+    /// A table of minerals and their subgrain misorientation spreads (degrees).
+    Subgrains,
+    /// A table of plagioclases and their zoning (a table each).
+    Zoning,
     /// A table of EBSD phase names and the minerals they are.
     Phases,
     /// Three finite numbers, not all zero: a direction [x, y, z].
@@ -213,6 +219,9 @@ pub const KEYS: &[Key] = &[
     Key { also: "each one of `minerals`", ..key("rock", "twins", Kind::Twins, "", Absent) },
     Key { also: "each one of `minerals`", ..key("rock", "aspect", Kind::Aspects, "", Absent) },
     key("rock", "lineation_deg", Kind::Angle, "degrees", Absent),
+    Key { also: "each one of `minerals`; prisms only", ..key("rock", "undulose", Kind::Undulose, "degrees per mm", Absent) },
+    Key { also: "each one of `minerals`; prisms only", ..key("rock", "subgrains", Kind::Subgrains, "degrees", Absent) },
+    Key { also: "each a plagioclase of `minerals`; prisms only", ..key("rock", "zoning", Kind::Zoning, "", Absent) },
     key("rock", "twin_spacing_um", THICKNESS, "µm", N(10.0)),
     key("rock", "twin_fraction", Kind::Number { lo: Lo::Ge(0.0), hi: Hi::Le(1.0), note: "" }, "", N(1.0)),
     key("rock", "grain_size_um", THICKNESS, "µm", N(50.0)),
@@ -438,6 +447,19 @@ impl Key {
             Kind::Modes => "a table `{ mineral = mode, … }`, modes > 0 adding up to 1 or 100".into(),
             Kind::Twins => format!("a table `{{ mineral = law, … }}`, laws {}", choices(crate::rock::twins::NAMES)),
             Kind::Aspects => format!("a table `{{ mineral = aspect, … }}`, aspects in {}", interval(Lo::Ge(1.0), Hi::Le(MAX_ASPECT))),
+            Kind::Undulose => format!(
+                "a table `{{ mineral = rate, … }}`, rates in {}",
+                interval(Lo::Ge(0.0), Hi::Le(crate::rock::features::MAX_UNDULOSE_DEG_PER_MM))
+            ),
+            Kind::Subgrains => format!(
+                "a table `{{ mineral = spread, … }}`, spreads in {}",
+                interval(Lo::Ge(0.0), Hi::Le(crate::rock::features::MAX_SUBGRAIN_SPREAD_DEG))
+            ),
+            Kind::Zoning => format!(
+                "a table `{{ plagioclase = {{ core_an, rim_an, profile, bands }}, … }}`: An in [0, 100] mol %, profile {}, bands 1-{}",
+                choices(crate::rock::features::PROFILES),
+                crate::rock::features::MAX_BANDS
+            ),
             Kind::Phases => "a table `{ phase = mineral, … }`".into(),
             Kind::Vector => "`[x, y, z]`, finite, not zero".into(),
             Kind::Point => "`[x, y]`, finite, inside the field".into(),

@@ -85,6 +85,17 @@ pub fn read(
         return Ok(None);
     }
     let rock = rock.expect("volume geometry is read from [rock]");
+    let f = &rock.features;
+    if let Some(k) = [("undulose", f.undulose.is_empty()), ("subgrains", f.subgrains.is_empty()), ("zoning", f.zoning.is_empty())]
+        .iter()
+        .find(|(_, empty)| !empty)
+    {
+        return Err(key_err(
+            format!("rock.{}", k.0),
+            None,
+            "grain features are made for rocks of vertical prisms: use rock.geometry = 'prisms' (volume rocks do not have them yet)",
+        ));
+    }
     if rock.map.is_some() {
         return Err(key_err(
             "rock.geometry",

@@ -75,6 +75,11 @@ pub struct MineralMode {
     pub aspect: f64,
 }
 
+#[allow(clippy::borrowed_box)] // (serde's skip_serializing_if gets the field)
+fn no_features(f: &Box<super::features::Features>) -> bool {
+    f.is_empty()
+}
+
 fn equant() -> f64 {
     1.0
 }
@@ -121,6 +126,9 @@ pub struct RockParams {
     /// Azimuth of every lath's length, degrees from x towards y; `None`: uniform.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lineation_deg: Option<f64>,
+    /// Grain-internal features ([`super::features`]; boxed, as they are seldom given).
+    #[serde(default, skip_serializing_if = "no_features")]
+    pub features: Box<super::features::Features>,
 }
 
 /// Stream purposes of the generator's random numbers.
@@ -244,6 +252,7 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
             format!("lamellae must span at least {MIN_FEATURE_PX} map pixels ({} µm)", MIN_FEATURE_PX * pixel_um),
         ));
     }
+    super::features::validate(p, key)?;
     if let Texture::Fibre { axis, crystal_axis, kappa } = p.texture {
         for (n, v) in [("texture_axis", axis), ("crystal_axis", crystal_axis)] {
             let ok = v.iter().all(|x| x.is_finite()) && Vector3::from(v).norm() > 0.0;
@@ -264,6 +273,9 @@ pub fn expected_grains(p: &RockParams, side: u32, pixel_um: f64) -> f64 {
     let mean_area = std::f64::consts::FRAC_PI_4 * p.grain_size_um.powi(2) * (2.0 * p.size_sigma * p.size_sigma).exp();
     l * l / mean_area
 }
+
+/// A rock as generated: its raster, its table and (with features) their ground truth.
+pub type Generated = (Labels, Vec<Grain>, Option<Vec<super::features::Domain>>);
 
 /// A generated rock: its label raster and grain table, shared by every scene that shows it.
 pub type Rock = (Arc<Labels>, Arc<Vec<Grain>>);
@@ -292,7 +304,7 @@ pub fn work(p: &RockParams, side: u32, pixel_um: f64) -> u64 {
     let twinned = p.minerals.iter().any(|m| m.twin.is_some()) && p.twin_fraction > 0.0;
     let per_pixel = PIXEL + if twinned { TWIN_WORK_PER_PIXEL } else { 0.0 } + lath_mode * LATH_WORK_PER_PIXEL;
     let seeds = expected_grains(p, side, pixel_um).max(1.0);
-    (px * per_pixel + seeds * FIT_WORK_PER_SEED).ceil() as u64
+    (px * per_pixel + seeds * FIT_WORK_PER_SEED + super::features::work(p, side)).ceil() as u64
 }
 
 /// The memo of [`shared`]: the last few rocks generated in this process, keyed by what
@@ -330,8 +342,11 @@ pub fn shared(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &Control
     if let Some((_, r)) = memo().iter().find(|(q, _)| *q == k) {
         return Ok(r.clone());
     }
-    let (labels, grains) = generate_with(p, side, pixel_um, key, ctl)?;
+    let (labels, grains, domains) = generate_all(p, side, pixel_um, key, ctl)?;
     let r: Rock = (Arc::new(labels), Arc::new(grains));
+    if let Some(d) = domains {
+        super::features::register(&r.1, Arc::new(d));
+    }
     let mut m = memo();
     if !m.iter().any(|(q, _)| *q == k) {
         m.push((k, r.clone()));
@@ -361,7 +376,13 @@ pub fn stand_in(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<R
             input_id: None,
             input_phase: None,
         })
-        .collect();
+        .collect::<Vec<_>>();
+    // (and each plagioclase a zoning makes)
+    let mut grains = grains;
+    for (i, m) in p.features.zone_minerals().into_iter().enumerate() {
+        let parent = (p.minerals.len() + i) as u32;
+        grains.push(Grain { mineral: m, euler_deg: [0.0; 3], parent, twin: None, input_id: None, input_phase: None });
+    }
     Ok((Arc::new(Labels { width: 1, height: 1, pixel_um, ids: vec![0] }), Arc::new(grains)))
 }
 
@@ -378,6 +399,12 @@ pub fn generate(p: &RockParams, film: &Film, key: &str) -> Result<(Labels, Vec<G
 /// between rows and iterations (a cancel returns [`Error::Cancelled`] within a fraction of
 /// a second) and counts progress in [`work`]'s units; it never changes the rock.
 pub fn generate_with(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &Control) -> Result<(Labels, Vec<Grain>)> {
+    generate_all(p, side, pixel_um, key, ctl).map(|(l, g, _)| (l, g))
+}
+
+/// [`generate_with`] and, for a rock with grain features, each entry's ground truth
+/// ([`super::features`]: the featured grains' domains follow the twin members).
+pub fn generate_all(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &Control) -> Result<Generated> {
     let mut sorted = p.clone();
     sorted.minerals.sort_by(|a, b| a.name.cmp(&b.name));
     let p = &sorted;
@@ -484,8 +511,10 @@ pub fn generate_with(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &
         });
         ctl.check()?;
     }
+    // 7. Grain-internal features: domains in place of the featured grains' pixels.
+    let domains = super::features::apply(p, &mut ids, &mut grains, side, pixel_um, key, ctl)?;
     part.finish();
-    Ok((Labels { width: side, height: side, pixel_um, ids }, grains))
+    Ok((Labels { width: side, height: side, pixel_um, ids }, grains, domains))
 }
 
 /// A lath as placed: its centre (µm), mineral (index into the sorted minerals) and

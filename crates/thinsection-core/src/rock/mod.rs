@@ -28,6 +28,7 @@
 //! ray sees one grain, the `map`, `coherent` and `analytic` estimators agree at
 //! boundaries to within their pixel sampling.
 
+pub mod features;
 pub mod generate;
 pub mod import;
 pub mod presets;
@@ -143,6 +144,8 @@ pub struct GrainMap {
     /// Per grain: material index, principal axes (columns) in the specimen frame.
     crystals: Vec<(usize, Matrix3<f64>)>,
     thickness_um: f64,
+    /// A featured rock's ground truth per entry ([`features::domains_of`]).
+    domains: Option<Arc<Vec<features::Domain>>>,
 }
 
 impl GrainMap {
@@ -185,11 +188,11 @@ impl GrainMap {
             }
             let parent = g.parent as usize;
             let own = parent == i;
-            if parent >= grains.len() || grains[parent].parent as usize != parent || own == g.twin.is_some() {
+            if parent >= grains.len() || grains[parent].parent as usize != parent || (own && g.twin.is_some()) {
                 return Err(Error::param(
                     format!("{k}.parent"),
                     g.parent,
-                    "must be the grain's own id (no twin law) or the id of its host grain (with the twin law)",
+                    "must be the grain's own id (no twin law) or the id of its host grain (a twin member with its law, or a domain of the grain)",
                 ));
             }
             let resolved = match known.iter().find(|(n, _)| *n == g.mineral) {
@@ -202,7 +205,8 @@ impl GrainMap {
             };
             crystals.push((resolved.0, bunge(g.euler_deg).transpose() * resolved.1));
         }
-        Ok(GrainMap { labels, grains, crystals, thickness_um })
+        let domains = features::domains_of(&grains).filter(|d| d.len() == grains.len());
+        Ok(GrainMap { labels, grains, crystals, thickness_um, domains })
     }
 
     pub fn labels(&self) -> &Labels {
@@ -211,6 +215,12 @@ impl GrainMap {
 
     pub fn grains(&self) -> &[Grain] {
         &self.grains
+    }
+
+    /// Each entry's ground truth for a rock with grain features ([`features`]); `None`
+    /// for other rocks (their entries are grains and twin members).
+    pub fn domains(&self) -> Option<&[features::Domain]> {
+        self.domains.as_deref().map(Vec::as_slice)
     }
 
     pub fn thickness_um(&self) -> f64 {
