@@ -214,7 +214,7 @@ fn zoned_plagioclase_core_and_rim_extinguish_at_their_compositions_angles() {
 #[test]
 fn features_are_reproducible_and_counted_in_the_work() {
     let z = Zoning { core_an: 30.0, rim_an: 60.0, profile: Profile::Reverse, bands: 4 };
-    let f = Features { zoning: vec![("andesine".into(), z)], undulose: vec![("andesine".into(), 10.0)], subgrains: vec![] };
+    let f = Features { zoning: vec![("andesine".into(), z)], undulose: vec![("andesine".into(), 10.0)], ..Default::default() };
     let p = rock("andesine", 100.0, 2, f.clone());
     let a = generate_all(&p, 300, 2.0, "rock", &UNOBSERVED).unwrap();
     let b = generate_all(&p, 300, 2.0, "rock", &UNOBSERVED).unwrap();
@@ -234,7 +234,9 @@ fn features_are_reproducible_and_counted_in_the_work() {
 
 use thinsection_core::format::SceneFile;
 
-const FEATURED: &str = "[rock]\nminerals = { quartz = 0.5, labradorite = 0.5 }\nundulose = { quartz = 20 }\nsubgrains = { quartz = 2 }\n\
+const FEATURED: &str =
+    "[rock]\nminerals = { quartz = 0.4, labradorite = 0.3, orthoclase = 0.3 }\nundulose = { quartz = 20 }\nsubgrains = { quartz = 2 }\n\
+perthite = { orthoclase = 0.2 }\nperthite_period_um = 30\nsericite = { labradorite = 0.1, orthoclase = 0.1 }\n\
 zoning = { labradorite = { core_an = 70, rim_an = 40, profile = 'normal', bands = 6 } }\ngrain_size_um = 200\nseed = 4\n\
 [film]\nwidth = 64\nheight = 64\nfield_of_view_um = 1000\n";
 
@@ -253,10 +255,12 @@ fn a_featured_rock_scene_reads_round_trips_and_builds() {
     let map = scene.grain_map().unwrap();
     let d = map.domains().expect("a featured rock has ground truth");
     assert_eq!(d.len(), map.grains().len());
-    for k in [Kind::Undulose, Kind::Zone] {
+    for k in [Kind::Undulose, Kind::Zone, Kind::Lamella, Kind::Alteration] {
         assert!(map.labels().ids.iter().any(|&i| d[i as usize].kind == k), "no {k:?} pixel");
     }
-    assert!(scene.materials.iter().any(|m| m.name() == "plagioclase_an70"));
+    for m in ["plagioclase_an70", "plagioclase_an40", "albite", "muscovite"] {
+        assert!(scene.materials.iter().any(|x| x.name() == m), "{m} not among the materials");
+    }
 }
 
 #[test]
@@ -278,6 +282,11 @@ fn bad_feature_keys_get_one_line_errors_that_name_the_key() {
         (z("core_an = 70, rim_an = 40, profile = 'normal', bands = 3, band = 2"), "rock.zoning.labradorite.band", "did you mean 'bands'"),
         (z("core_an = 70, rim_an = 40, profile = 'wavy', bands = 3"), "rock.zoning.labradorite.profile = 'wavy'", "oscillatory"),
         (format!("{base}undulose = {{ quartz = 5 }}\ngeometry = 'volume'"), "rock.undulose", "geometry = 'prisms'"),
+        (format!("{base}perthite = {{ quartz = 0.2 }}"), "rock.perthite.quartz", "only a K-feldspar"),
+        ("[rock]\nminerals = { orthoclase = 1 }\nperthite = { orthoclase = 0.7 }".into(), "rock.perthite.orthoclase = 0.7", "[0, 0.5]"),
+        (format!("{base}perthite_period_um = 5"), "rock.perthite_period_um = 5", "only with rock.perthite"),
+        (format!("{base}sericite = {{ quartz = 0.2 }}"), "rock.sericite.quartz", "only a feldspar"),
+        (format!("{base}sericite = {{ labradorite = 2 }}"), "rock.sericite.labradorite = 2", "[0, 1]"),
     ];
     for (toml, start, contains) in cases {
         let e = SceneFile::from_toml(&toml, None).and_then(|f| f.build().map(|_| ())).unwrap_err().to_string();
@@ -295,6 +304,7 @@ fn a_thousand_featured_grains_generate_in_reasonable_time() {
         undulose: vec![("quartz".into(), 20.0), ("labradorite".into(), 10.0)],
         subgrains: vec![("quartz".into(), 2.0)],
         zoning: vec![("labradorite".into(), z)],
+        ..Default::default()
     };
     let mut p = rock("quartz", 60.0, 9, all);
     p.minerals = vec![
@@ -313,4 +323,78 @@ fn a_thousand_featured_grains_generate_in_reasonable_time() {
     let grains = a.1.len();
     eprintln!("{grains} grains on {side}²: {t0:.3} s plain, {t1:.3} s with features ({} entries)", b.1.len());
     assert!((700..1400).contains(&grains), "{grains} grains");
+}
+
+/// Perthite (albite fraction 0.3 of orthoclase, period 20 µm): the lamellae are albite in
+/// the host's lattice (topotactic), take 0.3 ± 0.03 of the grains' area, and are parallel
+/// to the host's (100): at each distance s from the plane through a grain's centroid
+/// along a* (its normal), the pixels are all albite or all host, but for the few at
+/// lamella boundaries.
+#[test]
+fn perthite_lamellae_are_topotactic_albite_parallel_to_100() {
+    let f = Features { perthite: vec![("orthoclase".into(), 0.3)], perthite_period_um: Some(20.0), ..Default::default() };
+    let p = rock("orthoclase", 300.0, 6, f);
+    let (labels, grains, domains) = generate_all(&p, 800, 2.0, "rock", &UNOBSERVED).unwrap();
+    let domains = domains.unwrap();
+    let (mut albite, mut all) = (0usize, 0usize);
+    let mut tested = 0;
+    for root in (0..grains.len()).filter(|&i| grains[i].parent as usize == i) {
+        let px: Vec<usize> = (0..labels.ids.len()).filter(|&i| grains[labels.ids[i] as usize].parent as usize == root).collect();
+        let lam = |i: usize| {
+            let id = labels.ids[i] as usize;
+            let d = domains[id];
+            assert_eq!(grains[id].euler_deg, grains[d.source as usize].euler_deg, "not topotactic");
+            assert_eq!(d.kind == Kind::Lamella, grains[id].mineral == "albite");
+            d.kind == Kind::Lamella
+        };
+        all += px.len();
+        albite += px.iter().filter(|&&i| lam(i)).count();
+        let a_star = bunge(grains[root].euler_deg).row(0).transpose();
+        if px.len() < 5000 || a_star.xy().norm() < 0.5 {
+            continue;
+        }
+        let mut bins: std::collections::BTreeMap<i64, (usize, usize)> = Default::default();
+        for &i in &px {
+            let q = centre(&labels, i);
+            let s = q[0] * a_star.x + q[1] * a_star.y;
+            let e = bins.entry((s / 0.25).floor() as i64).or_default();
+            e.0 += 1;
+            e.1 += lam(i) as usize;
+        }
+        let pure: usize = bins.values().filter(|(n, l)| *l == 0 || l == n).map(|(n, _)| n).sum();
+        let f = pure as f64 / px.len() as f64;
+        eprintln!("grain {root}: {} px, {f:.3} in pure bins of s", px.len());
+        assert!(f > 0.95, "grain {root}: only {f} of the pixels in pure bins: lamellae not along (100)");
+        tested += 1;
+    }
+    let frac = albite as f64 / all as f64;
+    eprintln!("albite fraction {frac:.3} over {tested} grains tested");
+    assert!((frac - 0.3).abs() < 0.03, "{frac}");
+    assert!(tested >= 3);
+}
+
+/// Sericite (altered fraction 0.2 of orthoclase): the crystallites are muscovite, take
+/// 0.2 ± 0.03 of the grains' area, and their orientations are uniform (the mean cos² of
+/// their c axes with x, y and z within 4 standard errors of 1/3; Var cos² = 4/45): a
+/// speckle, not one orientation.
+#[test]
+fn sericite_crystallites_are_muscovite_of_random_orientation() {
+    let f = Features { sericite: vec![("orthoclase".into(), 0.2)], ..Default::default() };
+    let p = rock("orthoclase", 200.0, 12, f);
+    let (labels, grains, domains) = generate_all(&p, 600, 2.0, "rock", &UNOBSERVED).unwrap();
+    let domains = domains.unwrap();
+    let mica = labels.ids.iter().filter(|&&i| domains[i as usize].kind == Kind::Alteration).count();
+    let frac = mica as f64 / labels.ids.len() as f64;
+    let shown: std::collections::BTreeSet<u32> = labels.ids.iter().copied().collect();
+    let crystals: Vec<u32> = shown.into_iter().filter(|&i| domains[i as usize].kind == Kind::Alteration).collect();
+    for &i in &crystals {
+        assert_eq!(grains[i as usize].mineral, "muscovite");
+    }
+    let n = crystals.len() as f64;
+    for axis in 0..3 {
+        let m = crystals.iter().map(|&i| bunge(grains[i as usize].euler_deg)[(2, axis)].powi(2)).sum::<f64>() / n;
+        assert!((m - 1.0 / 3.0).abs() < 4.0 * (4.0 / 45.0 / n).sqrt(), "mean cos² {m} on axis {axis} of {n} crystallites");
+    }
+    eprintln!("{n} crystallites, altered fraction {frac:.3}");
+    assert!(n > 500.0 && (frac - 0.2).abs() < 0.03, "{n} crystallites, fraction {frac}");
 }

@@ -58,7 +58,7 @@ __all__ = ["PROTOCOLS", "Protocol", "ProtocolSet", "ScanError", "ScanResult", "l
 FORMAT = 1
 LABELS = ("grains", "twins", "minerals", "features")
 LABEL_DTYPES = {"grains": "uint32", "twins": "uint8", "minerals": "uint16", "features": "uint8"}
-FEATURE_CODES = ("host", "twin", "subgrain", "undulose", "zone")
+FEATURE_CODES = ("host", "twin", "subgrain", "undulose", "zone", "lamella", "alteration")
 """The ``features`` label layer: code k + 1 for an entry of kind FEATURE_CODES[k] (0: no
 grain); the codes of rock::features::Kind plus one."""
 ANALYZERS = ("crossed", "parallel", "out")
@@ -693,7 +693,7 @@ def _write_table(store: Path, plan: ScanPlan, minerals: list[str]) -> None:
     w.writerows(rows)
     doc = {
         "labels": "grains label = id + 1 (0: no grain); minerals label = mineral_label; "
-        "features label = 1 host, 2 twin, 3 subgrain, 4 undulose, 5 zone (0: no grain)",
+        "features label = 1 host, 2 twin, 3 subgrain, 4 undulose, 5 zone, 6 lamella, 7 alteration (0: no grain)",
         "pixel_um": px,
         "minerals": minerals,
         "table": entries,

@@ -377,6 +377,8 @@ pub(super) fn check(key: &Key, path: &str, v: &Value, minerals: &[MineralSpec]) 
                 .map(Checked::Rates)
         }
         Kind::Zoning => zoning(path, v, minerals).map(Checked::Zoning),
+        Kind::Perthite => perthite(path, v, minerals).map(Checked::Rates),
+        Kind::Sericite => sericite(path, v, minerals).map(Checked::Rates),
         Kind::Phases => phase_minerals(path, v, minerals).map(Checked::Phases),
         Kind::Vector => {
             let xyz: Option<Vec<f64>> = match v {
@@ -541,6 +543,51 @@ fn rates(path: &str, v: &Value, minerals: &[MineralSpec], hi: f64, what: &str, u
         |key, a, _| match a.as_f64() {
             Some(x) if x.is_finite() && (0.0..=hi).contains(&x) => Ok(x),
             _ => Err(key_err(key, Some(a), format!("{what} must be a number in [0, {}] {unit}", show_number(hi)))),
+        },
+        (|a: &str, b: &str| a == b, given_twice),
+    )
+}
+
+/// `rock.perthite`: K-feldspars and their perthites' albite fractions.
+fn perthite(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String, f64)>> {
+    let hi = features::MAX_PERTHITE_FRACTION;
+    mineral_table(
+        path,
+        v,
+        true,
+        "K-feldspars and the albite fraction of their perthite, e.g. { orthoclase = 0.25 }",
+        |key, name| {
+            let n = material_name(key, &Value::Str(name.into()), true, minerals)?;
+            if !features::K_FELDSPARS.contains(&n.as_str()) {
+                return Err(key_err(key, None, format!("only a K-feldspar ({}) is perthitic", features::K_FELDSPARS.join(", "))));
+            }
+            Ok(n)
+        },
+        |key, a, _| match a.as_f64() {
+            Some(x) if x.is_finite() && (0.0..=hi).contains(&x) => Ok(x),
+            _ => Err(key_err(key, Some(a), format!("the albite fraction of a perthite must be a number in [0, {}]", show_number(hi)))),
+        },
+        (|a: &str, b: &str| a == b, given_twice),
+    )
+}
+
+/// `rock.sericite`: feldspars and their altered fractions.
+fn sericite(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String, f64)>> {
+    mineral_table(
+        path,
+        v,
+        true,
+        "feldspars and the fraction of each grain altered to sericite, e.g. { orthoclase = 0.2 }",
+        |key, name| {
+            let n = material_name(key, &Value::Str(name.into()), true, minerals)?;
+            if !features::is_feldspar(&n) {
+                return Err(key_err(key, None, "only a feldspar (a K-feldspar or a plagioclase) is sericitised"));
+            }
+            Ok(n)
+        },
+        |key, a, _| match a.as_f64() {
+            Some(x) if x.is_finite() && (0.0..=1.0).contains(&x) => Ok(x),
+            _ => Err(key_err(key, Some(a), "the altered fraction must be a number in [0, 1]")),
         },
         (|a: &str, b: &str| a == b, given_twice),
     )

@@ -219,6 +219,15 @@ impl Serialize for RockKeys {
             if !f.zoning.is_empty() {
                 m.serialize_entry("zoning", &Pairs(&f.zoning))?;
             }
+            if !f.perthite.is_empty() {
+                m.serialize_entry("perthite", &Pairs(&f.perthite))?;
+            }
+            if !f.sericite.is_empty() {
+                m.serialize_entry("sericite", &Pairs(&f.sericite))?;
+            }
+            if let Some(t) = f.perthite_period_um {
+                m.serialize_entry("perthite_period_um", &t)?;
+            }
             m.serialize_entry("twin_spacing_um", &self.twin_spacing_um)?;
             m.serialize_entry("twin_fraction", &self.twin_fraction)?;
             m.serialize_entry("grain_size_um", &self.grain_size_um)?;

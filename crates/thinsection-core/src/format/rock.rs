@@ -14,8 +14,11 @@ use std::sync::Arc;
 
 use super::schema;
 /// The generator's keys (not used by an imported map).
-pub(super) const GENERATOR_KEYS: [&str; 16] = [
+pub(super) const GENERATOR_KEYS: [&str; 19] = [
     "minerals",
+    "sericite",
+    "perthite",
+    "perthite_period_um",
     "undulose",
     "subgrains",
     "zoning",
@@ -164,14 +167,15 @@ pub(super) fn read_rock(
 /// `rock.undulose`, `rock.subgrains` and `rock.zoning`, each mineral one of `minerals`.
 fn read_features(t: &Tab, minerals: &[(String, f64)]) -> Result<crate::rock::features::Features> {
     let mut f = crate::rock::features::Features::default();
-    for k in ["undulose", "subgrains", "zoning"] {
+    for k in ["undulose", "subgrains", "zoning", "perthite", "sericite"] {
         let names: Vec<String> = match t.get(k)? {
             Some(Checked::Rates(r)) => {
                 let names = r.iter().map(|(m, _)| m.clone()).collect();
-                if k == "undulose" {
-                    f.undulose = r;
-                } else {
-                    f.subgrains = r;
+                match k {
+                    "undulose" => f.undulose = r,
+                    "subgrains" => f.subgrains = r,
+                    "perthite" => f.perthite = r,
+                    _ => f.sericite = r,
                 }
                 names
             }
@@ -185,6 +189,11 @@ fn read_features(t: &Tab, minerals: &[(String, f64)]) -> Result<crate::rock::fea
         if let Some(m) = names.iter().find(|m| !minerals.iter().any(|(n, _)| n == *m)) {
             return Err(key_err(format!("rock.{k}.{m}"), None, format!("{m} is not one of rock.minerals")));
         }
+    }
+    if !f.perthite.is_empty() {
+        f.perthite_period_um = Some(t.f("perthite_period_um")?);
+    } else if t.given("perthite_period_um").is_some() {
+        return Err(key_err("rock.perthite_period_um", t.given("perthite_period_um"), "is used only with rock.perthite"));
     }
     Ok(f)
 }

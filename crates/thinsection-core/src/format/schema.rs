@@ -76,6 +76,10 @@ pub enum Kind {
     Subgrains,
     /// A table of plagioclases and their zoning (a table each).
     Zoning,
+    /// A table of K-feldspars and their perthites' albite fractions.
+    Perthite,
+    /// A table of feldspars and their altered (sericite) fractions.
+    Sericite,
     /// A table of EBSD phase names and the minerals they are.
     Phases,
     /// Three finite numbers, not all zero: a direction [x, y, z].
@@ -222,6 +226,9 @@ pub const KEYS: &[Key] = &[
     Key { also: "each one of `minerals`; prisms only", ..key("rock", "undulose", Kind::Undulose, "degrees per mm", Absent) },
     Key { also: "each one of `minerals`; prisms only", ..key("rock", "subgrains", Kind::Subgrains, "degrees", Absent) },
     Key { also: "each a plagioclase of `minerals`; prisms only", ..key("rock", "zoning", Kind::Zoning, "", Absent) },
+    Key { also: "each a K-feldspar of `minerals`; prisms only", ..key("rock", "perthite", Kind::Perthite, "", Absent) },
+    Key { also: "each a feldspar of `minerals`; prisms only", ..key("rock", "sericite", Kind::Sericite, "", Absent) },
+    Key { also: "with `perthite`", ..key("rock", "perthite_period_um", THICKNESS, "µm", N(crate::rock::features::PERTHITE_PERIOD_UM)) },
     key("rock", "twin_spacing_um", THICKNESS, "µm", N(10.0)),
     key("rock", "twin_fraction", Kind::Number { lo: Lo::Ge(0.0), hi: Hi::Le(1.0), note: "" }, "", N(1.0)),
     key("rock", "grain_size_um", THICKNESS, "µm", N(50.0)),
@@ -460,6 +467,11 @@ impl Key {
                 choices(crate::rock::features::PROFILES),
                 crate::rock::features::MAX_BANDS
             ),
+            Kind::Perthite => format!(
+                "a table `{{ K-feldspar = fraction, … }}`, fractions in {}",
+                interval(Lo::Ge(0.0), Hi::Le(crate::rock::features::MAX_PERTHITE_FRACTION))
+            ),
+            Kind::Sericite => "a table `{ feldspar = fraction, … }`, fractions in [0, 1]".into(),
             Kind::Phases => "a table `{ phase = mineral, … }`".into(),
             Kind::Vector => "`[x, y, z]`, finite, not zero".into(),
             Kind::Point => "`[x, y]`, finite, inside the field".into(),

@@ -86,9 +86,15 @@ pub fn read(
     }
     let rock = rock.expect("volume geometry is read from [rock]");
     let f = &rock.features;
-    if let Some(k) = [("undulose", f.undulose.is_empty()), ("subgrains", f.subgrains.is_empty()), ("zoning", f.zoning.is_empty())]
-        .iter()
-        .find(|(_, empty)| !empty)
+    if let Some(k) = [
+        ("undulose", f.undulose.is_empty()),
+        ("subgrains", f.subgrains.is_empty()),
+        ("zoning", f.zoning.is_empty()),
+        ("perthite", f.perthite.is_empty()),
+        ("sericite", f.sericite.is_empty()),
+    ]
+    .iter()
+    .find(|(_, empty)| !empty)
     {
         return Err(key_err(
             format!("rock.{}", k.0),

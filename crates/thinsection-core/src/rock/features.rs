@@ -28,6 +28,24 @@
 //!   core_an) k/(n − 1) for `normal` (core_an > rim_an) and `reverse` (core_an < rim_an),
 //!   alternately core_an and rim_an for `oscillatory`; NN rounded to 0.1 mol %.
 //!
+//! - **Perthite** (`rock.perthite = { orthoclase = 0.25 }`, the albite fraction of the
+//!   grain, with `rock.perthite_period_um`): albite lamellae in a K-feldspar, parallel to
+//!   (100) of the host (normal a* = crystal x), with the host's lattice orientation
+//!   (topotactic exsolution: the albite entry has the host's Euler angles, its optics
+//!   those of albite in that lattice). The lamellae repeat every period (µm, normal to the
+//!   plane), a random offset per grain; the fraction f of each period is albite. Natural
+//!   film and braid perthites lie near (100) to the irrational "Murchison" planes about
+//!   (601)-(801) (Smith & Brown, *Feldspar Minerals* 1, 2nd ed. 1988, ch. 19): (100) is
+//!   the simplification made here.
+//!
+//! - **Sericite** (`rock.sericite = { orthoclase = 0.2 }`, the altered fraction of each
+//!   grain): fine white mica (`muscovite`) crystallites of uniformly random orientation in
+//!   a feldspar: the Voronoi cells of a jittered grid of [`SERICITE_SIZE_UM`] (at least 2
+//!   map pixels) over the grain, each muscovite with probability f, the rest host. Their
+//!   high birefringence (0.036-0.044) at random orientations gives the speckle of bright
+//!   colours between crossed polars of altered feldspar (Deer, Howie & Zussman, *An
+//!   Introduction to the Rock-Forming Minerals*, 2nd ed. 1992, on sericitisation).
+//!
 //! Features compose: a zoned, strained grain's domain is a shell and a bend. Each domain's
 //! record ([`Domain`]) is its ground truth. Everything follows from the rock's seed.
 
@@ -53,6 +71,20 @@ pub const MAX_SUBGRAIN_SPREAD_DEG: f64 = 15.0;
 pub const SUBGRAIN_DIVISIONS: f64 = 4.0;
 /// Most subgrains in one grain.
 pub const MAX_SUBGRAINS_PER_GRAIN: usize = 256;
+/// Largest perthite albite fraction.
+pub const MAX_PERTHITE_FRACTION: f64 = 0.5;
+/// Default perthite period, µm.
+pub const PERTHITE_PERIOD_UM: f64 = 20.0;
+/// The K-feldspars that can be perthitic.
+pub const K_FELDSPARS: &[&str] = &["orthoclase", "sanidine", "microcline"];
+/// Sericite crystallite size (grid spacing), µm.
+pub const SERICITE_SIZE_UM: f64 = 10.0;
+/// Largest sericite fraction.
+pub const MAX_SERICITE_FRACTION: f64 = 1.0;
+/// The feldspars that can be sericitised: the K-feldspars and any plagioclase.
+pub fn is_feldspar(m: &str) -> bool {
+    K_FELDSPARS.contains(&m) || is_plagioclase(m)
+}
 /// Most zoning shells.
 pub const MAX_BANDS: u32 = 50;
 /// Extra work per featured map pixel (in [`super::generate::work`]'s units).
@@ -61,6 +93,8 @@ pub const FEATURE_WORK_PER_PIXEL: f64 = 1.5;
 /// Stream purposes of the features' random numbers.
 const UNDULOSE: u64 = 0x6665_6174_556e; // "featUn"
 const SUBGRAINS: u64 = 0x6665_6174_5375;
+const PERTHITE: u64 = 0x6665_6174_5065;
+const SERICITE: u64 = 0x6665_6174_5365;
 
 /// An An profile from core to rim.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -165,11 +199,44 @@ pub struct Features {
     /// (plagioclase, zoning).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub zoning: Vec<(String, Zoning)>,
+    /// (K-feldspar, albite fraction of its perthite).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub perthite: Vec<(String, f64)>,
+    /// Period of the perthite lamellae, µm (normal to the plane); `None`: [`PERTHITE_PERIOD_UM`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perthite_period_um: Option<f64>,
+    /// (feldspar, altered fraction: sericite).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sericite: Vec<(String, f64)>,
 }
 
 impl Features {
     pub fn is_empty(&self) -> bool {
-        self.undulose.is_empty() && self.subgrains.is_empty() && self.zoning.is_empty()
+        self.undulose.is_empty()
+            && self.subgrains.is_empty()
+            && self.zoning.is_empty()
+            && self.perthite.is_empty()
+            && self.sericite.is_empty()
+    }
+
+    fn sericite_of(&self, m: &str) -> Option<f64> {
+        self.sericite.iter().find(|(n, _)| n == m).map(|(_, v)| *v).filter(|v| *v > 0.0)
+    }
+
+    fn perthite_of(&self, m: &str) -> Option<f64> {
+        self.perthite.iter().find(|(n, _)| n == m).map(|(_, v)| *v).filter(|v| *v > 0.0)
+    }
+
+    /// The minerals the features add to a rock's (zone plagioclases, perthite's albite).
+    pub fn added_minerals(&self) -> Vec<String> {
+        let mut out = self.zone_minerals();
+        if self.perthite.iter().any(|(_, f)| *f > 0.0) && !out.iter().any(|m| m == "albite") {
+            out.push("albite".into());
+        }
+        if self.sericite.iter().any(|(_, f)| *f > 0.0) {
+            out.push("muscovite".into());
+        }
+        out
     }
 
     fn undulose_of(&self, m: &str) -> Option<f64> {
@@ -186,7 +253,11 @@ impl Features {
 
     /// Whether any feature applies to mineral `m`.
     pub fn touches(&self, m: &str) -> bool {
-        self.undulose_of(m).is_some() || self.subgrains_of(m).is_some() || self.zoning_of(m).is_some()
+        self.undulose_of(m).is_some()
+            || self.subgrains_of(m).is_some()
+            || self.zoning_of(m).is_some()
+            || self.perthite_of(m).is_some()
+            || self.sericite_of(m).is_some()
     }
 
     /// The minerals a zoning adds (one plagioclase per shell composition), for a scene
@@ -242,6 +313,37 @@ pub fn validate(p: &RockParams, key: &str) -> Result<()> {
         }
         z.validate(&format!("{key}.zoning.{m}"))?;
     }
+    for (m, v) in &f.perthite {
+        known("perthite", m)?;
+        if !K_FELDSPARS.contains(&m.as_str()) {
+            return Err(Error::param(
+                format!("{key}.perthite.{m}"),
+                m,
+                format!("only a K-feldspar ({}) is perthitic", K_FELDSPARS.join(", ")),
+            ));
+        }
+        if !(v.is_finite() && (0.0..=MAX_PERTHITE_FRACTION).contains(v)) {
+            return Err(Error::param(
+                format!("{key}.perthite.{m}"),
+                v,
+                format!("the albite fraction of a perthite must be in [0, {MAX_PERTHITE_FRACTION}]"),
+            ));
+        }
+    }
+    for (m, v) in &f.sericite {
+        known("sericite", m)?;
+        if !is_feldspar(m) {
+            return Err(Error::param(format!("{key}.sericite.{m}"), m, "only a feldspar (a K-feldspar or a plagioclase) is sericitised"));
+        }
+        if !(v.is_finite() && (0.0..=MAX_SERICITE_FRACTION).contains(v)) {
+            return Err(Error::param(format!("{key}.sericite.{m}"), v, "the altered fraction must be in [0, 1]"));
+        }
+    }
+    if let Some(t) = f.perthite_period_um {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Error::param(format!("{key}.perthite_period_um"), t, "must be a positive number of µm"));
+        }
+    }
     Ok(())
 }
 
@@ -274,6 +376,10 @@ pub enum Kind {
     Undulose,
     /// A zoning shell (perhaps also bent or a subgrain).
     Zone,
+    /// A perthite lamella (albite in its K-feldspar host's lattice).
+    Lamella,
+    /// An alteration crystallite (sericite: muscovite of random orientation).
+    Alteration,
 }
 
 impl Kind {
@@ -284,10 +390,12 @@ impl Kind {
             Kind::Subgrain => "subgrain",
             Kind::Undulose => "undulose",
             Kind::Zone => "zone",
+            Kind::Lamella => "lamella",
+            Kind::Alteration => "alteration",
         }
     }
 
-    /// The label-layer code of the kind (0 host … 4 zone).
+    /// The label-layer code of the kind (0 host … 6 alteration).
     pub fn code(self) -> u8 {
         self as u8
     }
@@ -346,10 +454,46 @@ struct Plan {
     subgrains: Vec<([f64; 2], Matrix3<f64>, f64)>,
     /// Zoning and the outline's edges (outward unit normal, distance from the centroid).
     zoning: Option<(Zoning, Outline)>,
+    /// Perthite: albite fraction, period (µm) and offset (periods).
+    perthite: Option<(f64, f64, f64)>,
+    /// Sericite: the grid (origin µm, spacing µm, columns, rows) and per cell its seed
+    /// (µm) and, for a muscovite crystallite, its orientation (Bunge angles).
+    sericite: Option<Sericite>,
 }
 
-/// A domain's key within its grain: (source entry, subgrain, bend step, shell).
-type Key = (u32, u32, i64, u32);
+/// A grain's sericite crystallites (see [`Plan::sericite`]).
+struct Sericite {
+    origin: [f64; 2],
+    step: f64,
+    cols: usize,
+    rows: usize,
+    cells: Vec<([f64; 2], Option<[f64; 3]>)>,
+}
+
+impl Sericite {
+    /// The cell whose seed is nearest to `q` among the 3 × 3 cells about q's (its index),
+    /// if it is a muscovite crystallite.
+    fn crystallite(&self, q: [f64; 2]) -> Option<u32> {
+        let ci = (((q[0] - self.origin[0]) / self.step).floor() as isize).clamp(0, self.cols as isize - 1);
+        let ri = (((q[1] - self.origin[1]) / self.step).floor() as isize).clamp(0, self.rows as isize - 1);
+        let mut best = (f64::INFINITY, 0usize);
+        for r in (ri - 1).max(0)..=(ri + 1).min(self.rows as isize - 1) {
+            for c in (ci - 1).max(0)..=(ci + 1).min(self.cols as isize - 1) {
+                let k = r as usize * self.cols + c as usize;
+                let s = self.cells[k].0;
+                let d = (q[0] - s[0]).powi(2) + (q[1] - s[1]).powi(2);
+                if d < best.0 {
+                    best = (d, k);
+                }
+            }
+        }
+        self.cells[best.1].1.map(|_| best.1 as u32)
+    }
+}
+
+/// A domain's key within its grain: (source entry, subgrain, bend step, shell, lamella,
+/// sericite crystallite + 1 or 0).
+type Key = (u32, u32, i64, u32, bool, u32);
 
 /// Splits the featured grains of a generated rock into domains (see the module doc):
 /// `ids` is the `side`² raster of `h` µm pixels, `grains` its table (parents and twin
@@ -407,7 +551,7 @@ pub fn apply(
         .map(|(k, &root)| {
             let px = &pixels[start[k]..start[k + 1]];
             let plan = plan(p, root, &table[root as usize].mineral, px, &centre, h);
-            let (keys, local) = assign(&plan, px, ids, &centre);
+            let (keys, local) = assign(&plan, px, ids, table, &centre);
             (plan, keys, local)
         })
         .collect();
@@ -433,8 +577,8 @@ pub fn apply(
     }
     for (k, (plan, keys, local)) in split.iter().enumerate() {
         let base = grains.len() as u32;
-        for &(source, sub, bend, shell) in keys {
-            let (g, d) = domain(plan, &grains[source as usize], source, sub, bend, shell);
+        for &(source, sub, bend, shell, lamella, mica) in keys {
+            let (g, d) = domain(plan, &grains[source as usize], source, (sub, bend, shell, lamella, mica));
             grains.push(g);
             domains.push(d);
         }
@@ -479,7 +623,36 @@ fn plan(p: &RockParams, root: u32, m: &str, px: &[u32], centre: &impl Fn(u32) ->
         }
     }
     let zoning = f.zoning_of(m).map(|z| (z, outline(px, centre, centroid)));
-    Plan { root, centroid, bend, subgrains, zoning }
+    let perthite = f.perthite_of(m).map(|frac| {
+        let mut r = rng(p.seed, root as u64, PERTHITE);
+        (frac, f.perthite_period_um.unwrap_or(PERTHITE_PERIOD_UM), uniform(&mut r))
+    });
+    let sericite = f.sericite_of(m).map(|frac| sericite(p.seed, root, frac, px, centre, h));
+    Plan { root, centroid, bend, subgrains, zoning, perthite, sericite }
+}
+
+/// The sericite crystallites of grain `root` from its pixels `px` (`h` µm).
+fn sericite(seed: u64, root: u32, frac: f64, px: &[u32], centre: &impl Fn(u32) -> [f64; 2], h: f64) -> Sericite {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &i in px {
+        let q = centre(i);
+        lo = [lo[0].min(q[0]), lo[1].min(q[1])];
+        hi = [hi[0].max(q[0]), hi[1].max(q[1])];
+    }
+    let step = SERICITE_SIZE_UM.max(2.0 * h);
+    let cols = (((hi[0] - lo[0]) / step).floor() as usize + 1).max(1);
+    let rows = (((hi[1] - lo[1]) / step).floor() as usize + 1).max(1);
+    let mut r = rng(seed, root as u64, SERICITE);
+    let cells = (0..rows * cols)
+        .map(|k| {
+            let (c, rr) = ((k % cols) as f64, (k / cols) as f64);
+            let at = [lo[0] + (c + uniform(&mut r)) * step, lo[1] + (rr + uniform(&mut r)) * step];
+            let u = [uniform(&mut r), uniform(&mut r), uniform(&mut r)];
+            let mica = uniform(&mut r) < frac;
+            (at, mica.then(|| crate::material::biaxial::uniform_orientation(u)))
+        })
+        .collect();
+    Sericite { origin: lo, step, cols, rows, cells }
 }
 
 /// The edges of the convex hull of the pixel centres `px` (raster order): each edge's
@@ -534,8 +707,11 @@ fn outline(px: &[u32], centre: &impl Fn(u32) -> [f64; 2], c: [f64; 2]) -> Outlin
 
 /// Each pixel's domain within the grain of `plan`: the domains' keys in order of first
 /// appearance (raster order) and each pixel's index among them.
-fn assign(plan: &Plan, px: &[u32], ids: &[u32], centre: &impl Fn(u32) -> [f64; 2]) -> (Vec<Key>, Vec<u32>) {
+fn assign(plan: &Plan, px: &[u32], ids: &[u32], table: &[Grain], centre: &impl Fn(u32) -> [f64; 2]) -> (Vec<Key>, Vec<u32>) {
     let mut index: HashMap<Key, u32> = HashMap::new();
+    // (100)'s normal a* (crystal x) in the specimen frame, per source entry: its first row
+    // of g; at z = 0 the distance from the plane through the centroid is (p − c)·n.
+    let mut normals: Vec<(u32, [f64; 2])> = Vec::new();
     let mut keys = Vec::new();
     let mut local = Vec::with_capacity(px.len());
     for &i in px {
@@ -556,7 +732,23 @@ fn assign(plan: &Plan, px: &[u32], ids: &[u32], centre: &impl Fn(u32) -> [f64; 2
             }
             None => 0,
         };
-        let k = (ids[i as usize], sub, bend, shell);
+        let source = ids[i as usize];
+        let lamella = match plan.perthite {
+            Some((frac, period, offset)) => {
+                let nrm = match normals.iter().find(|(s, _)| *s == source) {
+                    Some(&(_, n)) => n,
+                    None => {
+                        let g = bunge(table[source as usize].euler_deg);
+                        normals.push((source, [g[(0, 0)], g[(0, 1)]]));
+                        [g[(0, 0)], g[(0, 1)]]
+                    }
+                };
+                ((dx * nrm[0] + dy * nrm[1]) / period + offset).rem_euclid(1.0) < frac
+            }
+            None => false,
+        };
+        let mica = plan.sericite.as_ref().and_then(|s| s.crystallite(q)).map_or(0, |c| c + 1);
+        let k = (source, sub, bend, shell, lamella, mica);
         let j = *index.entry(k).or_insert_with(|| {
             keys.push(k);
             keys.len() as u32 - 1
@@ -568,13 +760,14 @@ fn assign(plan: &Plan, px: &[u32], ids: &[u32], centre: &impl Fn(u32) -> [f64; 2
 
 /// The grain-table entry and ground truth of a domain of `plan`'s grain split from
 /// `src` (entry `source`).
-fn domain(plan: &Plan, src: &Grain, source: u32, sub: u32, bend: i64, shell: u32) -> (Grain, Domain) {
+fn domain(plan: &Plan, src: &Grain, source: u32, (sub, bend, shell, lamella, mica): (u32, i64, u32, bool, u32)) -> (Grain, Domain) {
     let mut g = bunge(src.euler_deg);
-    let mut d = Domain { kind: Kind::Subgrain, source, subgrain: None, zone: None, an: None, bend_deg: 0.0, misorientation_deg: 0.0 };
+    let mut d = Domain { kind: Kind::Host, source, subgrain: None, zone: None, an: None, bend_deg: 0.0, misorientation_deg: 0.0 };
     // The lattice in the specimen frame is gᵀ; a rotation R of it gives g' = g Rᵀ.
     let mut turned = false;
     if let Some(&(_, rot, angle)) = plan.subgrains.get(sub as usize) {
         g *= rot.transpose();
+        d.kind = Kind::Subgrain;
         d.subgrain = Some(sub);
         d.misorientation_deg = angle;
         turned = angle != 0.0;
@@ -593,6 +786,15 @@ fn domain(plan: &Plan, src: &Grain, source: u32, sub: u32, bend: i64, shell: u32
         d.kind = Kind::Zone;
         d.zone = Some(shell);
         d.an = Some(an);
+    }
+    if lamella {
+        d.kind = Kind::Lamella;
+        mineral = "albite".into();
+    }
+    if let Some(e) = plan.sericite.as_ref().filter(|_| mica > 0).and_then(|s| s.cells[mica as usize - 1].1) {
+        // a crystallite of its own orientation, whatever the host's
+        d = Domain { kind: Kind::Alteration, subgrain: None, zone: None, an: None, bend_deg: 0.0, misorientation_deg: 0.0, ..d };
+        return (Grain { mineral: "muscovite".into(), euler_deg: e, parent: plan.root, twin: None, input_id: None, input_phase: None }, d);
     }
     let euler_deg = if turned { bunge_angles(&g) } else { src.euler_deg };
     (Grain { mineral, euler_deg, parent: plan.root, twin: None, input_id: None, input_phase: None }, d)

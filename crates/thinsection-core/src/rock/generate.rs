@@ -377,9 +377,9 @@ pub fn stand_in(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<R
             input_phase: None,
         })
         .collect::<Vec<_>>();
-    // (and each plagioclase a zoning makes)
+    // (and each mineral the features add: zone plagioclases, perthite's albite)
     let mut grains = grains;
-    for (i, m) in p.features.zone_minerals().into_iter().enumerate() {
+    for (i, m) in p.features.added_minerals().into_iter().enumerate() {
         let parent = (p.minerals.len() + i) as u32;
         grains.push(Grain { mineral: m, euler_deg: [0.0; 3], parent, twin: None, input_id: None, input_phase: None });
     }
