@@ -665,7 +665,13 @@ def _write_table(store: Path, plan: ScanPlan, minerals: list[str]) -> None:
     rows, entries = [], []
     for k, e in enumerate(table):
         area = counts.get(k, 0)
-        e = {**e, "label": k + 1, "mineral_label": index[e["host_mineral"]], "area_px": area, "area_um2": area * px * px}
+        e = {
+            **e,
+            "label": k + 1,
+            "mineral_label": index[e["host_mineral"]],
+            "area_px": area,
+            "area_um2": area * px * px,
+        }
         e.pop("c_axis_film", None)  # the stage does not turn in a scan
         entries.append(e)
         rows.append(
