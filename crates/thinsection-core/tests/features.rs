@@ -304,12 +304,15 @@ fn a_thousand_featured_grains_generate_in_reasonable_time() {
         undulose: vec![("quartz".into(), 20.0), ("labradorite".into(), 10.0)],
         subgrains: vec![("quartz".into(), 2.0)],
         zoning: vec![("labradorite".into(), z)],
+        perthite: vec![("orthoclase".into(), 0.25)],
+        sericite: vec![("orthoclase".into(), 0.1), ("labradorite".into(), 0.1)],
         ..Default::default()
     };
     let mut p = rock("quartz", 60.0, 9, all);
     p.minerals = vec![
-        MineralMode { name: "labradorite".into(), mode: 0.5, twin: None, aspect: 1.0 },
-        MineralMode { name: "quartz".into(), mode: 0.5, twin: None, aspect: 1.0 },
+        MineralMode { name: "labradorite".into(), mode: 0.35, twin: None, aspect: 1.0 },
+        MineralMode { name: "orthoclase".into(), mode: 0.35, twin: None, aspect: 1.0 },
+        MineralMode { name: "quartz".into(), mode: 0.3, twin: None, aspect: 1.0 },
     ];
     let (side, px) = (1024, 1.7);
     let plain = RockParams { features: Box::default(), ..p.clone() };

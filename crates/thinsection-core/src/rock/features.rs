@@ -714,6 +714,7 @@ fn assign(plan: &Plan, px: &[u32], ids: &[u32], table: &[Grain], centre: &impl F
     let mut normals: Vec<(u32, [f64; 2])> = Vec::new();
     let mut keys = Vec::new();
     let mut local = Vec::with_capacity(px.len());
+    let mut last: Option<(Key, u32)> = None;
     for &i in px {
         let q = centre(i);
         let (dx, dy) = (q[0] - plan.centroid[0], q[1] - plan.centroid[1]);
@@ -749,10 +750,15 @@ fn assign(plan: &Plan, px: &[u32], ids: &[u32], table: &[Grain], centre: &impl F
         };
         let mica = plan.sericite.as_ref().and_then(|s| s.crystallite(q)).map_or(0, |c| c + 1);
         let k = (source, sub, bend, shell, lamella, mica);
-        let j = *index.entry(k).or_insert_with(|| {
-            keys.push(k);
-            keys.len() as u32 - 1
-        });
+        // (neighbouring pixels mostly share a domain: the last one is tried first)
+        let j = match last {
+            Some((lk, lj)) if lk == k => lj,
+            _ => *index.entry(k).or_insert_with(|| {
+                keys.push(k);
+                keys.len() as u32 - 1
+            }),
+        };
+        last = Some((k, j));
         local.push(j);
     }
     (keys, local)
