@@ -14,8 +14,14 @@ use std::sync::Arc;
 
 use super::schema;
 /// The generator's keys (not used by an imported map).
-pub(super) const GENERATOR_KEYS: [&str; 13] = [
+pub(super) const GENERATOR_KEYS: [&str; 19] = [
     "minerals",
+    "sericite",
+    "perthite",
+    "perthite_period_um",
+    "undulose",
+    "subgrains",
+    "zoning",
     "twins",
     "aspect",
     "lineation_deg",
@@ -110,6 +116,7 @@ pub(super) fn read_rock(
         return Err(key_err(format!("rock.aspect.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
     }
     let lineation_deg = t.opt_f("lineation_deg")?;
+    let features = read_features(t, &minerals)?;
     let texture = t.s("texture")?;
     let fibre_keys = ["texture_axis", "crystal_axis", "kappa"];
     let vector = |k: &str| -> Result<[f64; 3]> {
@@ -135,6 +142,7 @@ pub(super) fn read_rock(
         twins,
         aspect,
         lineation_deg,
+        features,
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
         grain_size_um: t.f("grain_size_um")?,
@@ -154,6 +162,40 @@ pub(super) fn read_rock(
         misorientation_deg: None,
         map: None,
     })
+}
+
+/// `rock.undulose`, `rock.subgrains` and `rock.zoning`, each mineral one of `minerals`.
+fn read_features(t: &Tab, minerals: &[(String, f64)]) -> Result<crate::rock::features::Features> {
+    let mut f = crate::rock::features::Features::default();
+    for k in ["undulose", "subgrains", "zoning", "perthite", "sericite"] {
+        let names: Vec<String> = match t.get(k)? {
+            Some(Checked::Rates(r)) => {
+                let names = r.iter().map(|(m, _)| m.clone()).collect();
+                match k {
+                    "undulose" => f.undulose = r,
+                    "subgrains" => f.subgrains = r,
+                    "perthite" => f.perthite = r,
+                    _ => f.sericite = r,
+                }
+                names
+            }
+            Some(Checked::Zoning(z)) => {
+                let names = z.iter().map(|(m, _)| m.clone()).collect();
+                f.zoning = z;
+                names
+            }
+            _ => Vec::new(),
+        };
+        if let Some(m) = names.iter().find(|m| !minerals.iter().any(|(n, _)| n == *m)) {
+            return Err(key_err(format!("rock.{k}.{m}"), None, format!("{m} is not one of rock.minerals")));
+        }
+    }
+    if !f.perthite.is_empty() {
+        f.perthite_period_um = Some(t.f("perthite_period_um")?);
+    } else if t.given("perthite_period_um").is_some() {
+        return Err(key_err("rock.perthite_period_um", t.given("perthite_period_um"), "is used only with rock.perthite"));
+    }
+    Ok(f)
 }
 
 /// Reads an imported map's `[rock]`: `labels` + `table` (a label image, decoded by
@@ -209,6 +251,7 @@ pub(super) fn read_imported_rock(
         twins: Vec::new(),
         aspect: Vec::new(),
         lineation_deg: None,
+        features: Default::default(),
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
         grain_size_um: t.f("grain_size_um")?,
