@@ -5,7 +5,7 @@ balsam, the focus lowered and raised 5 µm), (c) calcite twinkling
 (examples/calcite-twinkling.toml at stage 0° and 90°), into docs/gallery/volume.png (with
 docs/gallery/volume.json: the settings and timings).
 
-    python scripts/gallery_volume.py [--size 128]
+    python scripts/gallery_volume.py [--size 192]
 
 Each panel is its example's scene with only the film size and the named keys changed; the
 prism panel is the granite's file with rock.geometry = "prisms" and the volume keys
@@ -43,7 +43,7 @@ def panels() -> list[tuple[str, str, Scene, dict, float]]:
     return [
         ("granite, prisms", "granite-relief.toml (prisms)", prisms_of(EX / "granite-relief.toml"), {}, 100.0),
         ("granite, volumes", "granite-relief.toml", granite, {}, 100.0),
-        ("olivine, focus -5 µm", "becke-line-olivine.toml", becke, {"microscope": {"focus_um": -5.0}}, 50.0),
+        ("olivine, focus −5 µm", "becke-line-olivine.toml", becke, {"microscope": {"focus_um": -5.0}}, 50.0),
         ("olivine, focus +5 µm", "becke-line-olivine.toml", becke, {"microscope": {"focus_um": 5.0}}, 50.0),
         ("calcite, stage 0°", "calcite-twinkling.toml", calcite, {"stage_deg": 0.0}, 50.0),
         ("calcite, stage 90°", "calcite-twinkling.toml", calcite, {"stage_deg": 90.0}, 50.0),
@@ -52,7 +52,7 @@ def panels() -> list[tuple[str, str, Scene, dict, float]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", type=int, default=128, help="film width and height, px (default 128)")
+    ap.add_argument("--size", type=int, default=192, help="film width and height, px (default 192)")
     ap.add_argument("-o", "--output", default=str(ROOT / "docs" / "gallery" / "volume.png"))
     args = ap.parse_args()
     images, labels, report = [], [], []
@@ -77,9 +77,7 @@ def main() -> None:
         )
         print(f"{label}: {m['wall_time_s']:.2f} s")
     total = time.perf_counter() - start
-    sheet = contact_sheet(
-        images, labels, title="grains as volumes: plane-polarized light", max_thumb=args.size, max_columns=2
-    )
+    sheet = contact_sheet(images, labels, title="volumes, plane light", max_thumb=args.size, max_columns=2)
     out = Path(args.output)
     write_png(
         out,
