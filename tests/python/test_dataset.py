@@ -251,6 +251,8 @@ def test_every_rock_preset_has_a_dataset_recipe_around_it(name):
     s = sample_scene(PRESETS[name], 3, 1)
     assert s["rock"].get("twins", {}) == dict(preset.rock.get("twins", {}))
     assert s["rock"].get("aspect", {}) == {m: float(a) for m, a in preset.rock.get("aspect", {}).items()}
+    assert s["rock"].get("sizes", {}) == {m: float(a) for m, a in preset.rock.get("sizes", {}).items()}
+    assert s["rock"].get("lineation_deg") == preset.rock.get("lineation_deg")
     assert s["film"]["field_of_view_um"] == preset.field_of_view_um
     lo, hi = PRESETS[name].grain_size_um
     assert lo < preset.rock["grain_size_um"] < hi

@@ -50,7 +50,9 @@ def test_registry_is_a_mapping_in_registry_order():
     assert list(minerals.keys())[:13] == MINERALS
     assert all(isinstance(m, Mineral) for m in list(minerals.values())[:13])
     assert list(minerals)[13] == "penninite"  # the anomalous chlorite (tests/python/test_phases.py)
-    assert all(isinstance(m, thinsection.BiaxialMineral) for m in list(minerals.values())[14:])
+    assert list(minerals)[14] == "micrite"  # calcite's optics for the fine calcite of limestones
+    assert minerals["micrite"].indices(589.3) == minerals["calcite"].indices(589.3)
+    assert all(isinstance(m, thinsection.BiaxialMineral) for m in list(minerals.values())[15:])
     assert "calcite" in minerals and "Calcite" in minerals and "unobtainium" not in minerals
     assert 3 not in minerals
     assert thinsection.minerals is minerals

@@ -28,12 +28,27 @@ QUARTZ = ROOT / "examples" / "quartz-thin-section.toml"
 GRANITE = ROOT / "examples" / "granite.toml"
 
 
-@pytest.mark.parametrize("name", list(ROCK_PRESETS))
+@pytest.mark.parametrize("name", [n for n in ROCK_PRESETS if (ROOT / "examples" / f"{n}.toml").exists()])
 def test_presets_are_the_example_rocks(name: str) -> None:
     doc = tomllib.loads((ROOT / "examples" / f"{name}.toml").read_text())
     assert ROCK_PRESETS[name]["rock"] == doc["rock"]
     assert ROCK_PRESETS[name]["field_of_view_um"] == doc["film"]["field_of_view_um"]
     assert ROCK_PRESETS[name]["title"] == doc["title"]
+
+
+@pytest.mark.parametrize("name", list(ROCK_PRESETS))
+def test_every_preset_of_the_menu_is_a_viewable_rock(name: str) -> None:
+    """The specimen menu lists every preset of the registry (the library of rocks), and each
+    entry, sent as the page sends it, reads as a scene of that rock within the work cap."""
+    from thinsection.rocks import PRESETS
+
+    assert list(ROCK_PRESETS) == list(PRESETS)
+    entry = ROCK_PRESETS[name]
+    # as the page's menu sends it (static/viewer.js): the rock, no specimen, the preset's field
+    settings = {"rock": entry["rock"], "specimen": None, "film.field_of_view_um": entry["field_of_view_um"]}
+    s = Viewer(QUARTZ).scene(settings)
+    assert s["rock"]["preset"] == name
+    assert work(s) <= MAX_VIEW_WORK, (name, work(s))
 
 
 def test_settings_go_through_the_scene_schema() -> None:

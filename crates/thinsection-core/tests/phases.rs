@@ -438,7 +438,7 @@ fn renders_with_phases_do_not_depend_on_the_thread_count() {
     let minerals =
         [("quartz", 0.3), ("biotite", 0.2), ("almandine", 0.15), ("glass_basaltic", 0.15), ("magnetite", 0.1), ("blue_epoxy", 0.1)]
             .iter()
-            .map(|&(name, mode)| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0 })
+            .map(|&(name, mode)| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0, size: 1.0 })
             .collect();
     let p = RockParams {
         minerals,

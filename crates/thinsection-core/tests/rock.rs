@@ -17,7 +17,7 @@ use thinsection_core::scene::{LayerSpec, RockGrains, Scene, SceneSpec, Shape};
 use thinsection_core::spectrum::WavelengthGrid;
 
 fn modes(list: &[(&str, f64)]) -> Vec<MineralMode> {
-    list.iter().map(|&(name, mode)| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0 }).collect()
+    list.iter().map(|&(name, mode)| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0, size: 1.0 }).collect()
 }
 
 fn params(minerals: Vec<MineralMode>, grain_size_um: f64, seed: u64) -> RockParams {
@@ -844,7 +844,11 @@ fn the_work_estimate_grows_with_map_pixels_and_grains() {
         work(&basalt(60.0, 1), 1000, 2.0)
             > work(
                 &RockParams {
-                    minerals: basalt(60.0, 1).minerals.into_iter().map(|m| MineralMode { aspect: 1.0, twin: None, ..m }).collect(),
+                    minerals: basalt(60.0, 1)
+                        .minerals
+                        .into_iter()
+                        .map(|m| MineralMode { aspect: 1.0, twin: None, size: 1.0, ..m })
+                        .collect(),
                     ..basalt(60.0, 1)
                 },
                 1000,

@@ -712,7 +712,7 @@ fn bad_volume_keys_are_one_line_errors() {
 
 fn granite_params(seed: u64) -> thinsection_core::rock::generate::RockParams {
     use thinsection_core::rock::generate::{MineralMode, RockParams, Texture};
-    let m = |name: &str, mode: f64| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0 };
+    let m = |name: &str, mode: f64| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0, size: 1.0 };
     RockParams {
         minerals: vec![m("quartz", 0.3), m("orthoclase", 0.35), m("albite", 0.25), m("biotite", 0.1)],
         grain_size_um: 60.0,

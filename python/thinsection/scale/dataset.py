@@ -102,6 +102,11 @@ class Recipe:
     wavelength_samples: int
     aspect: dict[str, float] = dataclasses.field(default_factory=dict)
     """Length / width of a mineral's grains (laths), as the preset's."""
+    sizes: dict[str, float] = dataclasses.field(default_factory=dict)
+    """A mineral's grain-size factor (× the drawn ``grain_size_um``; ``rock.sizes``), as the
+    preset's: phenocrysts, porphyroblasts, fine pores keep their size relative to the rest."""
+    lineation_deg: float | None = None
+    """Every lath along this azimuth (``rock.lineation_deg``), as the preset's; None: uniform."""
     texture_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     """The fibre texture's specimen direction (``texture_axis`` of the rock)."""
 
@@ -120,7 +125,7 @@ class Recipe:
         """The recipe around a rock preset (:data:`thinsection.rocks.PRESETS`): each
         mineral's weight within ±30 % of its mode, grain sizes from 1/1.5 to 1.5 times the
         preset's, its size spread ± 0.2, twin fractions from half the preset's to it,
-        thicknesses 25-35 µm (a standard section is 30 µm), its twins, laths, twin spacing,
+        thicknesses 25-35 µm (a standard section is 30 µm), its twins, laths, size factors, lineation, twin spacing,
         pixel and field; a fibre-textured preset keeps its texture axis (κ from half to
         twice its own), an untextured one is fibre-textured about the section normal in a
         quarter of the samples (κ 2-20)."""
@@ -143,6 +148,8 @@ class Recipe:
             pixel_um=float(r.get("pixel_um", preset.field_of_view_um / 128)),
             wavelength_samples=31,
             aspect={m: float(a) for m, a in r.get("aspect", {}).items()},
+            sizes={m: float(a) for m, a in r.get("sizes", {}).items()},
+            lineation_deg=None if r.get("lineation_deg") is None else float(r["lineation_deg"]),
             texture_axis=tuple(float(x) for x in r.get("texture_axis", (0.0, 0.0, 1.0))),
         )
 
@@ -281,6 +288,11 @@ def sample_scene(recipe: Recipe, seed: int, index: int) -> Scene:
         "pixel_um": recipe.pixel_um,
         "seed": int(rng.integers(0, 2**62)),
     }
+    sizes = {m: a for m, a in recipe.sizes.items() if m in names}
+    if sizes:
+        rock["sizes"] = sizes
+    if recipe.lineation_deg is not None:
+        rock["lineation_deg"] = recipe.lineation_deg
     if rng.uniform() < recipe.fibre_probability:
         rock.update(
             texture="fibre", texture_axis=list(recipe.texture_axis), kappa=round(float(rng.uniform(*recipe.kappa)), 3)
@@ -404,6 +416,16 @@ def load_recipe(path: str | os.PathLike, base: Recipe) -> Recipe:
             if not isinstance(v, dict) or not all(_is_number(x) and 1.0 <= x <= 50.0 for x in v.values()):
                 raise DatasetError(f"{where}: give a table of lath aspects in [1, 50], e.g. {{ labradorite = 6 }}")
             fields[key] = {str(m): float(x) for m, x in v.items()}
+        elif key == "sizes":
+            if not isinstance(v, dict) or not all(_is_number(x) and 0.05 <= x <= 20.0 for x in v.values()):
+                raise DatasetError(
+                    f"{where}: give a table of grain-size factors in [0.05, 20], e.g. {{ labradorite = 8 }}"
+                )
+            fields[key] = {str(m): float(x) for m, x in v.items()}
+        elif key == "lineation_deg":
+            if not _is_number(v) or not math.isfinite(v):
+                raise DatasetError(f"{where}: give a finite angle in degrees, got {v!r}")
+            fields[key] = float(v)
         elif key == "texture_axis":
             if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v) and any(v)):
                 raise DatasetError(f"{where}: give a direction [x, y, z] of three numbers, not all 0, got {v!r}")
@@ -432,7 +454,7 @@ def load_recipe(path: str | os.PathLike, base: Recipe) -> Recipe:
         for key in _VOLUME_RANGES:
             if getattr(recipe, key) is not None:
                 raise DatasetError(f'{p}: {key}: needs geometry = "volume" (a prism mosaic has no depth to focus in)')
-    for field in ("twins", "aspect"):
+    for field in ("twins", "aspect", "sizes"):
         for m in getattr(recipe, field):
             if m not in recipe.minerals:
                 raise DatasetError(f"{p}: {field}.{m}: not one of the recipe's minerals ({', '.join(recipe.minerals)})")

@@ -45,6 +45,7 @@ pub(super) enum Checked {
     Modes(Vec<(String, f64)>),
     Twins(Vec<(String, String)>),
     Aspects(Vec<(String, f64)>),
+    Sizes(Vec<(String, f64)>),
     Phases(Vec<(String, String)>),
     F(f64),
     U(u64),
@@ -364,6 +365,7 @@ pub(super) fn check(key: &Key, path: &str, v: &Value, minerals: &[MineralSpec]) 
         Kind::Modes => modes(path, v, minerals).map(Checked::Modes),
         Kind::Twins => twin_laws(path, v, minerals).map(Checked::Twins),
         Kind::Aspects => aspects(path, v, minerals).map(Checked::Aspects),
+        Kind::Sizes => sizes(path, v, minerals).map(Checked::Sizes),
         Kind::Phases => phase_minerals(path, v, minerals).map(Checked::Phases),
         Kind::Vector => {
             let xyz: Option<Vec<f64>> = match v {
@@ -510,6 +512,27 @@ pub(super) fn aspects(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result
                 key,
                 Some(a),
                 format!("an aspect (length / width) must be a number in [1, {}] (1: equant)", show_number(MAX_ASPECT)),
+            )),
+        },
+        (|a: &str, b: &str| a == b, given_twice),
+    )
+}
+
+/// `rock.sizes`: minerals and their grains' size factors (× `grain_size_um`).
+pub(super) fn sizes(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String, f64)>> {
+    use crate::rock::fabric::{MAX_SIZE, MIN_SIZE};
+    mineral_table(
+        path,
+        v,
+        true,
+        "minerals and their grains' size factors (× grain_size_um), e.g. { labradorite = 8 }",
+        |key, name| rock_phase_name(key, &Value::Str(name.into()), minerals),
+        |key, a, _| match a.as_f64() {
+            Some(x) if x.is_finite() && (MIN_SIZE..=MAX_SIZE).contains(&x) => Ok(x),
+            _ => Err(key_err(
+                key,
+                Some(a),
+                format!("a size factor (× grain_size_um) must be a number in [{}, {}]", show_number(MIN_SIZE), show_number(MAX_SIZE)),
             )),
         },
         (|a: &str, b: &str| a == b, given_twice),

@@ -131,6 +131,8 @@ pub struct RockKeys {
     pub twins: Vec<(String, String)>,
     /// (mineral, aspect > 1 or 1): the minerals whose grains are laths.
     pub aspect: Vec<(String, f64)>,
+    /// (mineral, size factor × `grain_size_um`); absent minerals 1.
+    pub sizes: Vec<(String, f64)>,
     /// Azimuth of the laths' length (degrees); `None`: uniform.
     pub lineation_deg: Option<f64>,
     pub twin_spacing_um: f64,
@@ -204,6 +206,9 @@ impl Serialize for RockKeys {
             if !self.aspect.is_empty() {
                 m.serialize_entry("aspect", &Pairs(&self.aspect))?;
             }
+            if !self.sizes.is_empty() {
+                m.serialize_entry("sizes", &Pairs(&self.sizes))?;
+            }
             if let Some(a) = self.lineation_deg {
                 m.serialize_entry("lineation_deg", &a)?;
             }
@@ -248,11 +253,18 @@ impl RockKeys {
     pub fn params(&self) -> RockParams {
         let twin = |name: &str| self.twins.iter().find(|(m, _)| m == name).and_then(|(_, law)| TwinLaw::named(law));
         let aspect = |name: &str| self.aspect.iter().find(|(m, _)| m == name).map_or(1.0, |(_, a)| *a);
+        let size = |name: &str| self.sizes.iter().find(|(m, _)| m == name).map_or(1.0, |(_, a)| *a);
         RockParams {
             minerals: self
                 .minerals
                 .iter()
-                .map(|(name, mode)| MineralMode { name: name.clone(), mode: *mode, twin: twin(name), aspect: aspect(name) })
+                .map(|(name, mode)| MineralMode {
+                    name: name.clone(),
+                    mode: *mode,
+                    twin: twin(name),
+                    aspect: aspect(name),
+                    size: size(name),
+                })
                 .collect(),
             grain_size_um: self.grain_size_um,
             size_sigma: self.size_sigma,

@@ -14,10 +14,11 @@ use std::sync::Arc;
 
 use super::schema;
 /// The generator's keys (not used by an imported map).
-pub(super) const GENERATOR_KEYS: [&str; 13] = [
+pub(super) const GENERATOR_KEYS: [&str; 14] = [
     "minerals",
     "twins",
     "aspect",
+    "sizes",
     "lineation_deg",
     "twin_spacing_um",
     "twin_fraction",
@@ -31,8 +32,8 @@ pub(super) const GENERATOR_KEYS: [&str; 13] = [
 ];
 
 /// A `[rock]` table with its `preset`'s keys added where not given (`None`: it names no
-/// preset). A given `minerals` replaces the preset's, whose `twins` and `aspect` then
-/// keep only the minerals given.
+/// preset). A given `minerals` replaces the preset's, whose `twins`, `aspect` and `sizes`
+/// then keep only the minerals given.
 pub(super) fn with_preset(given: &Table) -> Result<Option<Table>> {
     let Some(v) = get(given, "preset") else { return Ok(None) };
     let key = schema::key_of("rock", "preset");
@@ -57,7 +58,7 @@ pub(super) fn with_preset(given: &Table) -> Result<Option<Table>> {
             continue;
         }
         let v = match (&v, &own_minerals) {
-            (Value::Table(per_mineral), Some(own)) if k == "twins" || k == "aspect" => {
+            (Value::Table(per_mineral), Some(own)) if k == "twins" || k == "aspect" || k == "sizes" => {
                 Value::Table(per_mineral.iter().filter(|(m, _)| own.contains(&m.to_lowercase())).cloned().collect())
             }
             _ => v,
@@ -109,6 +110,20 @@ pub(super) fn read_rock(
     if let Some((m, a)) = aspect.iter().find(|(m, _)| !minerals.iter().any(|(n, _)| n == m)) {
         return Err(key_err(format!("rock.aspect.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
     }
+    let sizes = match t.get("sizes")? {
+        Some(Checked::Sizes(a)) => a,
+        _ => Vec::new(),
+    };
+    if let Some((m, a)) = sizes.iter().find(|(m, _)| !minerals.iter().any(|(n, _)| n == m)) {
+        return Err(key_err(format!("rock.sizes.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
+    }
+    if !sizes.is_empty() && t.s("geometry")? == "volume" {
+        return Err(key_err(
+            "rock.sizes",
+            t.given("sizes"),
+            "is used only with rock.geometry = 'prisms' (the volume tessellation draws one size distribution)",
+        ));
+    }
     let lineation_deg = t.opt_f("lineation_deg")?;
     let texture = t.s("texture")?;
     let fibre_keys = ["texture_axis", "crystal_axis", "kappa"];
@@ -134,6 +149,7 @@ pub(super) fn read_rock(
         minerals,
         twins,
         aspect,
+        sizes,
         lineation_deg,
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,
@@ -208,6 +224,7 @@ pub(super) fn read_imported_rock(
         minerals: Vec::new(),
         twins: Vec::new(),
         aspect: Vec::new(),
+        sizes: Vec::new(),
         lineation_deg: None,
         twin_spacing_um: t.f("twin_spacing_um")?,
         twin_fraction: t.f("twin_fraction")?,

@@ -70,6 +70,8 @@ pub enum Kind {
     Twins,
     /// A table of minerals and their grains' aspect ratios (length / width).
     Aspects,
+    /// A table of minerals and their grains' size factors (× `grain_size_um`).
+    Sizes,
     /// A table of EBSD phase names and the minerals they are.
     Phases,
     /// Three finite numbers, not all zero: a direction [x, y, z].
@@ -212,6 +214,7 @@ pub const KEYS: &[Key] = &[
     key("rock", "minerals", Kind::Modes, "", Absent),
     Key { also: "each one of `minerals`", ..key("rock", "twins", Kind::Twins, "", Absent) },
     Key { also: "each one of `minerals`", ..key("rock", "aspect", Kind::Aspects, "", Absent) },
+    Key { also: "each one of `minerals`, `geometry = \"prisms\"`", ..key("rock", "sizes", Kind::Sizes, "", Absent) },
     key("rock", "lineation_deg", Kind::Angle, "degrees", Absent),
     key("rock", "twin_spacing_um", THICKNESS, "µm", N(10.0)),
     key("rock", "twin_fraction", Kind::Number { lo: Lo::Ge(0.0), hi: Hi::Le(1.0), note: "" }, "", N(1.0)),
@@ -438,6 +441,10 @@ impl Key {
             Kind::Modes => "a table `{ mineral = mode, … }`, modes > 0 adding up to 1 or 100".into(),
             Kind::Twins => format!("a table `{{ mineral = law, … }}`, laws {}", choices(crate::rock::twins::NAMES)),
             Kind::Aspects => format!("a table `{{ mineral = aspect, … }}`, aspects in {}", interval(Lo::Ge(1.0), Hi::Le(MAX_ASPECT))),
+            Kind::Sizes => format!(
+                "a table `{{ mineral = factor, … }}`, factors in {}",
+                interval(Lo::Ge(crate::rock::fabric::MIN_SIZE), Hi::Le(crate::rock::fabric::MAX_SIZE))
+            ),
             Kind::Phases => "a table `{ phase = mineral, … }`".into(),
             Kind::Vector => "`[x, y, z]`, finite, not zero".into(),
             Kind::Point => "`[x, y]`, finite, inside the field".into(),

@@ -20,6 +20,7 @@
 //! | magnesite | − | scaled calcite | 380-780 | n_D 1.700/1.509, Handbook of Mineralogy |
 //! | siderite | − | scaled calcite | 380-780 | n_D 1.875/1.633, Handbook of Mineralogy |
 //! | penninite | + | Cauchy | 380-780 | n_e − n_o through 0 at 550 nm ([`super::phases`]) |
+//! | micrite | − | F2 | 204-2172 | calcite's (Ghosh 1999): a name for fine calcite in a rock (see [`micrite`]) |
 //!
 //! The S1 rows are one-term Sellmeier fits anchored at n_D and the gemmological B-G
 //! (686.7-430.8 nm) dispersion, not published dispersion formulas. The carbonates carry
@@ -81,6 +82,7 @@ pub const MINERALS: &[MineralEntry] = &[
     MineralEntry { name: "magnesite", aliases: &[], sign: Negative, build: magnesite },
     MineralEntry { name: "siderite", aliases: &[], sign: Negative, build: siderite },
     MineralEntry { name: "penninite", aliases: &["pennine", "anomalous_chlorite"], sign: Positive, build: phases::penninite },
+    MineralEntry { name: "micrite", aliases: &["micritic_calcite"], sign: Negative, build: micrite },
 ];
 
 /// The isotropic media, in registry order.
@@ -197,6 +199,19 @@ pub fn calcite() -> Uniaxial {
         (204.0, 2172.0),
         "Ghosh 1999, Opt. Commun. 163:95 (Sellmeier, refractiveindex.info form 2)",
     )
+}
+
+/// Micrite: microcrystalline calcite, the lime mud of limestones (crystals < 4 µm: Folk,
+/// AAPG Bull. 43:1, 1959). Calcite's optics under its own name, so that a rock can hold
+/// fine calcite (micrite) beside coarse calcite (sparite) with its own grain size and its
+/// own label in the grain table. Each grain is one calcite crystal: the aggregate of
+/// crystals far below a map pixel that real micrite is, is not modelled.
+pub fn micrite() -> Uniaxial {
+    Uniaxial {
+        name: "micrite".into(),
+        source: "calcite's indices (Ghosh 1999, Opt. Commun. 163:95); micrite: microcrystalline calcite (Folk 1959)".into(),
+        ..calcite()
+    }
 }
 
 /// Quartz, SiO₂ (α): two-pole Sellmeier (F2), Ghosh 1999.

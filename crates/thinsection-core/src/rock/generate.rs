@@ -35,6 +35,7 @@
 //!    member; its pixels are those of odd lamellae (polysynthetic) or of one side
 //!    (simple).
 
+use super::fabric;
 use super::twins::{twin_orientation, TwinGeometry, TwinLaw};
 use super::{check_size, Grain, Labels, MAX_GRAINS};
 use crate::control::{Control, Part};
@@ -73,6 +74,9 @@ pub struct MineralMode {
     /// Length / width of its grains: 1 equant (Laguerre cells), > 1 laths (rectangles).
     #[serde(default = "equant", skip_serializing_if = "is_equant")]
     pub aspect: f64,
+    /// Its grains' size factor relative to `grain_size_um` ([`super::fabric`]; 1: the rock's).
+    #[serde(default = "equant", skip_serializing_if = "is_equant")]
+    pub size: f64,
 }
 
 fn equant() -> f64 {
@@ -136,8 +140,10 @@ const FIT_MAX_ITERATIONS: usize = 60;
 const CG_MAX_ITERATIONS: usize = 10;
 /// Smallest fraction of a Newton step tried.
 const FIT_MIN_STEP: f64 = 1.0 / 64.0;
-/// The fit stops when this fraction of the map's area is in the wrong cells.
+/// The fit stops when this fraction of the map's area is in the wrong cells (with
+/// per-mineral sizes, whose few large cells carry whole modes: the smaller).
 const FIT_TOLERANCE: f64 = 0.02;
+const FIT_TOLERANCE_SIZED: f64 = 0.005;
 /// Labellings of the coarse raster a fit typically takes (for its progress only).
 const FIT_TYPICAL_LABELLINGS: f64 = 12.0;
 
@@ -182,13 +188,31 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
                 format!("a grain's length / width must be in [1, {MAX_ASPECT}] (1: equant)"),
             ));
         }
-        if m.is_lath() && p.grain_size_um * (std::f64::consts::FRAC_PI_4 / m.aspect).sqrt() < MIN_FEATURE_PX * pixel_um {
+        if !(m.size.is_finite() && (fabric::MIN_SIZE..=fabric::MAX_SIZE).contains(&m.size)) {
+            return Err(Error::param(
+                format!("{}.{}", k("sizes"), m.name),
+                m.size,
+                format!("a size factor (× grain_size_um) must be in [{}, {}]", fabric::MIN_SIZE, fabric::MAX_SIZE),
+            ));
+        }
+        if m.size < 1.0 && !m.is_lath() && m.size * p.grain_size_um < MIN_FEATURE_PX * pixel_um {
+            return Err(Error::param(
+                format!("{}.{}", k("sizes"), m.name),
+                m.size,
+                format!(
+                    "its grains ({} µm) would span fewer than {MIN_FEATURE_PX} map pixels ({} µm)",
+                    m.size * p.grain_size_um,
+                    MIN_FEATURE_PX * pixel_um
+                ),
+            ));
+        }
+        if m.is_lath() && m.size * p.grain_size_um * (std::f64::consts::FRAC_PI_4 / m.aspect).sqrt() < MIN_FEATURE_PX * pixel_um {
             return Err(Error::param(
                 format!("{}.{}", k("aspect"), m.name),
                 m.aspect,
                 format!(
-                    "laths of grain_size_um = {} would be narrower than {MIN_FEATURE_PX} map pixels ({} µm)",
-                    p.grain_size_um,
+                    "laths of grain_size_um × size = {} µm would be narrower than {MIN_FEATURE_PX} map pixels ({} µm)",
+                    m.size * p.grain_size_um,
                     MIN_FEATURE_PX * pixel_um
                 ),
             ));
@@ -210,6 +234,13 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
             ),
         ));
     }
+    if fabric::is_sized(p) && lath_mode / fabric::open_fraction(p) > MAX_LATH_MODE {
+        return Err(Error::param(
+            k("sizes"),
+            lath_mode / fabric::open_fraction(p),
+            format!("the laths would cover this fraction of the map outside the grains of size factor > 1 that they do not cross: at most {MAX_LATH_MODE}"),
+        ));
+    }
     if let Some(a) = p.lineation_deg {
         if !a.is_finite() {
             return Err(Error::param(k("lineation_deg"), a, "must be a finite angle in degrees"));
@@ -225,7 +256,11 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
             format!("grains must span at least {MIN_FEATURE_PX} map pixels ({} µm)", MIN_FEATURE_PX * pixel_um),
         ));
     }
-    let expected = expected_grains(p, side, pixel_um) * (1.0 - (1.0 - lath_mode).ln());
+    let expected = if fabric::is_sized(p) {
+        expected_grains(p, side, pixel_um) + fabric::laths(p, side as f64 * pixel_um)
+    } else {
+        expected_grains(p, side, pixel_um) * (1.0 - (1.0 - lath_mode).ln())
+    };
     if expected > (MAX_GRAINS / 2) as f64 {
         return Err(Error::param(
             k("grain_size_um"),
@@ -258,9 +293,13 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
     Ok(())
 }
 
-/// E[N] = map area / E[A], with E[A] = (π/4) G² exp(2σ²) for log-normal diameters.
+/// E[N] = map area / E[A], with E[A] = (π/4) G² exp(2σ²) for log-normal diameters (the
+/// cells; with per-mineral sizes, their count by mineral: [`fabric::cells`]).
 pub fn expected_grains(p: &RockParams, side: u32, pixel_um: f64) -> f64 {
     let l = side as f64 * pixel_um;
+    if fabric::is_sized(p) {
+        return fabric::cells(p, l);
+    }
     let mean_area = std::f64::consts::FRAC_PI_4 * p.grain_size_um.powi(2) * (2.0 * p.size_sigma * p.size_sigma).exp();
     l * l / mean_area
 }
@@ -292,8 +331,14 @@ pub fn work(p: &RockParams, side: u32, pixel_um: f64) -> u64 {
     let twinned = p.minerals.iter().any(|m| m.twin.is_some()) && p.twin_fraction > 0.0;
     let per_pixel = PIXEL + if twinned { TWIN_WORK_PER_PIXEL } else { 0.0 } + lath_mode * LATH_WORK_PER_PIXEL;
     let seeds = expected_grains(p, side, pixel_um).max(1.0);
-    (px * per_pixel + seeds * FIT_WORK_PER_SEED).ceil() as u64
+    let fit = if fabric::is_sized(p) { SIZED_FIT_FACTOR } else { 1.0 };
+    (px * per_pixel + seeds * FIT_WORK_PER_SEED * fit).ceil() as u64
 }
+
+/// The weight fit of a rock with per-mineral sizes, to its tighter tolerance and with its
+/// class passes, against [`FIT_WORK_PER_SEED`]: measured 2-2.5× (the limestone preset,
+/// 2500 cells of two sizes 6× apart: 35 ns per unit of the plain estimate, 2 loaded cores).
+const SIZED_FIT_FACTOR: f64 = 2.5;
 
 /// The memo of [`shared`]: the last few rocks generated in this process, keyed by what
 /// generation depends on (the parameters with their minerals by name, the map's side and
@@ -389,26 +434,45 @@ pub fn generate_with(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &
     let l = side as f64 * pixel_um;
 
     // 1-2. Seeds and target areas.
+    // (Per-mineral sizes: each seed's mineral drawn here, [`fabric`].)
     let mut r = rng(p.seed, 0, SEEDS);
-    let n = poisson(&mut r, expected_grains(p, side, pixel_um)).max(1) as usize;
-    let mut seeds = Vec::with_capacity(n);
-    let mut targets = Vec::with_capacity(n);
-    for _ in 0..n {
-        seeds.push([(uniform(&mut r) - 0.5) * l, (uniform(&mut r) - 0.5) * l]);
-        let d = p.grain_size_um * (p.size_sigma * normal(&mut r)).exp();
-        targets.push(std::f64::consts::FRAC_PI_4 * d * d);
-    }
-    let total: f64 = targets.iter().sum();
-    targets.iter_mut().for_each(|a| *a *= l * l / total);
+    let (seeds, targets, classes) = if fabric::is_sized(p) {
+        let (s, t, c) = fabric::seeds(p, l, &mut r);
+        (s, t, Some(c))
+    } else {
+        let n = poisson(&mut r, expected_grains(p, side, pixel_um)).max(1) as usize;
+        let mut seeds = Vec::with_capacity(n);
+        let mut targets = Vec::with_capacity(n);
+        for _ in 0..n {
+            seeds.push([(uniform(&mut r) - 0.5) * l, (uniform(&mut r) - 0.5) * l]);
+            let d = p.grain_size_um * (p.size_sigma * normal(&mut r)).exp();
+            targets.push(std::f64::consts::FRAC_PI_4 * d * d);
+        }
+        let total: f64 = targets.iter().sum();
+        targets.iter_mut().for_each(|a| *a *= l * l / total);
+        (seeds, targets, None)
+    };
+    let n = seeds.len();
 
     // 3. Weights fitted on a coarse raster, then the map at full resolution.
     let fit_side = ((n as f64 * FIT_PIXELS_PER_GRAIN).sqrt().ceil() as u32).clamp(1, side);
-    let weights = fit_weights(&seeds, &targets, l, fit_side, ctl)?;
+    let tolerance = if classes.is_some() { FIT_TOLERANCE_SIZED } else { FIT_TOLERANCE };
+    let mut weights = fit_weights(&seeds, &targets, l, fit_side, tolerance, ctl)?;
+    if let Some(c) = &classes {
+        correct_classes(&seeds, &mut weights, &targets, c, l, fit_side, ctl)?;
+    }
     let diagram = Diagram::new(&seeds, &weights, l);
     let mut ids = diagram.label(side, ctl, PIXEL)?;
 
     // 3b. Laths on top of the cells: grains n.., after the cells.
-    let laths = place_laths(p, &mut ids, side, pixel_um, n, ctl)?;
+    let kept: Vec<bool> = match &classes {
+        Some(c) => {
+            let prot = fabric::protected(p);
+            c.iter().map(|&m| prot[m]).collect()
+        }
+        None => Vec::new(),
+    };
+    let laths = place_laths(p, &mut ids, side, pixel_um, n, &kept, ctl)?;
     let parents = n + laths.len();
     let mut area = vec![0u64; parents];
     for &id in &ids {
@@ -417,7 +481,7 @@ pub fn generate_with(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &
 
     // 4. The cells' minerals by visible area (the equant minerals only).
     let targets: Vec<f64> = p.minerals.iter().map(|m| if m.is_lath() { f64::NEG_INFINITY } else { m.mode * ids.len() as f64 }).collect();
-    let mut minerals = assign_minerals(targets, &area[..n], p.seed);
+    let mut minerals = classes.unwrap_or_else(|| assign_minerals(targets, &area[..n], p.seed));
     minerals.extend(laths.iter().map(|t| t.mineral));
 
     // 5. Orientations.
@@ -500,8 +564,9 @@ struct Lath {
 /// Paints the laths of `p`'s lath minerals onto the cell labels `ids` (a `side`² raster
 /// of `h` µm pixels; cells are ids below `first`), lath k taking id `first + k` on the
 /// pixels (centres) of its rectangle that no earlier lath holds (see the module doc).
-/// A lath that shows no pixel is not kept.
-fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize, ctl: &Part) -> Result<Vec<Lath>> {
+/// A lath that shows no pixel is not kept. Cells marked in `kept` are not crossed, and
+/// the minerals of the largest size factor are placed first ([`fabric`]).
+fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize, kept: &[bool], ctl: &Part) -> Result<Vec<Lath>> {
     let mut laths = Vec::new();
     if !p.minerals.iter().any(MineralMode::is_lath) {
         return Ok(laths);
@@ -512,11 +577,21 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
     let mean_px = std::f64::consts::FRAC_PI_4 * p.grain_size_um.powi(2) * (2.0 * p.size_sigma * p.size_sigma).exp() / (h * h);
     // Centres over the map and a margin of half a long lath's length (D = G e^{2σ}).
     let longest = p.minerals.iter().map(|m| m.aspect).fold(1.0, f64::max);
-    let margin = 0.5 * (longest * std::f64::consts::FRAC_PI_4).sqrt() * p.grain_size_um * (2.0 * p.size_sigma).exp();
+    let largest = p.minerals.iter().filter(|m| m.is_lath()).map(|m| m.size).fold(1.0, f64::max);
+    let margin = 0.5 * (longest * std::f64::consts::FRAC_PI_4).sqrt() * p.grain_size_um * (2.0 * p.size_sigma).exp() * largest;
     let span = l + 2.0 * margin;
+    // A mineral's deficit is open while above the threshold × its grains' area factor.
+    let factor: Vec<f64> = p.minerals.iter().map(|m| m.size * m.size).collect();
     let max_laths = MAX_GRAINS / 2 - first.min(MAX_GRAINS / 2);
     let max_draws = 64 * max_laths;
-    let elongation: Vec<Vector3<f64>> = p.minerals.iter().map(|m| super::twins::feldspar_a(&m.name).unwrap_or_else(Vector3::z)).collect();
+    // The long axis: a feldspar's a, a sheet silicate's b (crystal y), any other mineral's c.
+    let sheet: Vec<bool> = p.minerals.iter().map(|m| fabric::is_sheet(&m.name)).collect();
+    let elongation: Vec<Vector3<f64>> = p
+        .minerals
+        .iter()
+        .zip(&sheet)
+        .map(|(m, &sh)| if sh { Vector3::y() } else { super::twins::feldspar_a(&m.name).unwrap_or_else(Vector3::z) })
+        .collect();
     let mut covered = 0.0;
     let mut r = rng(p.seed, 0, LATHS);
     let lath_mode: f64 = p.minerals.iter().filter(|m| m.is_lath()).map(|m| m.mode).sum();
@@ -526,7 +601,10 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
             ctl.check()?;
         }
         let threshold = 0.5 * mean_px * (1.0 - covered / total);
-        let open: f64 = deficit.iter().filter(|&&d| d > threshold).sum();
+        // Only the open minerals of the largest size factor (all, where every factor is 1).
+        let tier = (0..deficit.len()).filter(|&j| deficit[j] > threshold * factor[j]).map(|j| p.minerals[j].size).fold(0.0, f64::max);
+        let is_open = |j: usize| deficit[j] > threshold * factor[j] && p.minerals[j].size == tier;
+        let open: f64 = (0..deficit.len()).filter(|&j| is_open(j)).map(|j| deficit[j]).sum();
         if open <= 0.0 || laths.len() >= max_laths {
             break;
         }
@@ -538,7 +616,7 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
         let xi = uniform(&mut r) * open;
         let (mut acc, mut m) = (0.0, 0);
         for (j, &dj) in deficit.iter().enumerate() {
-            if dj > threshold {
+            if is_open(j) {
                 acc += dj;
                 m = j;
                 if xi < acc {
@@ -546,7 +624,7 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
                 }
             }
         }
-        let aspect = p.minerals[m].aspect;
+        let (aspect, d) = (p.minerals[m].aspect, d * p.minerals[m].size);
         let width = (std::f64::consts::FRAC_PI_4 * d * d / aspect).sqrt();
         let (hl, hw) = (0.5 * aspect * width, 0.5 * width);
         let (s, c) = theta.sin_cos();
@@ -563,7 +641,8 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
                 for col in c0 as usize..=c1 as usize {
                     let dx = (col as f64 + 0.5) * h - 0.5 * l - centre[0];
                     let px = &mut ids[row * n + col];
-                    if (*px as usize) < first && (dx * c + dy * s).abs() <= hl && (dy * c - dx * s).abs() <= hw {
+                    let free = (*px as usize) < first && !kept.get(*px as usize).copied().unwrap_or(false);
+                    if free && (dx * c + dy * s).abs() <= hl && (dy * c - dx * s).abs() <= hw {
                         *px = id;
                         shown += 1;
                     }
@@ -579,6 +658,7 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
         ctl.advance(done);
         budget -= done;
         let along = Vector3::new(c, s, 0.0);
+        let spin = if sheet[m] { fabric::sheet_spin(&align(&elongation[m], &along), spin) } else { spin };
         laths.push(Lath { centre, mineral: m, euler_deg: oriented(&elongation[m], &along, spin) });
     }
     ctl.advance(budget);
@@ -646,7 +726,7 @@ pub(crate) fn normal(r: &mut Pcg64) -> f64 {
 /// of unlike neighbouring pixels stands for π/4 of a pixel side (the mean over
 /// directions). Each step solves J δw = A − a by conjugate gradients and is halved until
 /// the misfit falls.
-fn fit_weights(seeds: &[[f64; 2]], targets: &[f64], l: f64, fit_side: u32, ctl: &Part) -> Result<Vec<f64>> {
+fn fit_weights(seeds: &[[f64; 2]], targets: &[f64], l: f64, fit_side: u32, tolerance: f64, ctl: &Part) -> Result<Vec<f64>> {
     let h = l / fit_side as f64;
     let mut w: Vec<f64> = targets.iter().map(|a| a / std::f64::consts::PI).collect();
     // Progress: the fit's share of `work`, spread over a typical count of labellings.
@@ -667,7 +747,7 @@ fn fit_weights(seeds: &[[f64; 2]], targets: &[f64], l: f64, fit_side: u32, ctl: 
     };
     let (mut ids, mut area, mut misfit) = evaluate(&w)?;
     for _ in 0..FIT_MAX_ITERATIONS {
-        if misfit < FIT_TOLERANCE {
+        if misfit < tolerance {
             break;
         }
         let jac = Jacobian::of_raster(&ids, fit_side as usize, seeds, h, ctl)?;
@@ -687,6 +767,40 @@ fn fit_weights(seeds: &[[f64; 2]], targets: &[f64], l: f64, fit_side: u32, ctl: 
     ctl.advance((share - spent.get()).max(0.0) as u64);
     Ok(w)
 }
+
+/// Per-mineral sizes: the fit meets each cell's target within its tolerance overall, but a
+/// few large cells may stay short of theirs together. Up to [`CLASS_PASSES`] passes shift
+/// the weights of each mineral's cells by one amount, δ = (its target − its area) /
+/// (its cells × π) (dA/dw of a large round cell among small ones: its whole boundary,
+/// 2πR, at a seed distance of about R; an undershoot elsewhere), until every mineral's area on
+/// the coarse raster is within [`CLASS_TOLERANCE`] of the map of its target. (Its coarse
+/// labellings, a few per rock, are within the fit's work per seed.)
+fn correct_classes(seeds: &[[f64; 2]], w: &mut [f64], targets: &[f64], class: &[usize], l: f64, fit_side: u32, ctl: &Part) -> Result<()> {
+    let k = class.iter().copied().max().map_or(0, |m| m + 1);
+    let (mut want, mut count) = (vec![0.0; k], vec![0.0; k]);
+    for (i, &c) in class.iter().enumerate() {
+        want[c] += targets[i];
+        count[c] += 1.0;
+    }
+    let h2 = (l / fit_side as f64).powi(2);
+    for _ in 0..CLASS_PASSES {
+        let ids = Diagram::new(seeds, w, l).label(fit_side, ctl, 0.0)?;
+        let mut got = vec![0.0; k];
+        for &id in &ids {
+            got[class[id as usize]] += h2;
+        }
+        if (0..k).all(|c| (want[c] - got[c]).abs() <= CLASS_TOLERANCE * l * l) {
+            break;
+        }
+        let shift: Vec<f64> =
+            (0..k).map(|c| if count[c] > 0.0 { (want[c] - got[c]) / (count[c] * std::f64::consts::PI) } else { 0.0 }).collect();
+        w.iter_mut().zip(class).for_each(|(w, &c)| *w += shift[c]);
+    }
+    Ok(())
+}
+
+const CLASS_PASSES: usize = 12;
+const CLASS_TOLERANCE: f64 = 0.003;
 
 /// The areas' Jacobian in compressed rows (off-diagonal entries hᵢⱼ = Lᵢⱼ/(2dᵢⱼ) ≥ 0).
 struct Jacobian {

@@ -28,6 +28,7 @@
 //! ray sees one grain, the `map`, `coherent` and `analytic` estimators agree at
 //! boundaries to within their pixel sampling.
 
+pub mod fabric;
 pub mod generate;
 pub mod import;
 pub mod presets;
