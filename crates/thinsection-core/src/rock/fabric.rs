@@ -25,7 +25,9 @@
 //!   normal c* is taken as the frame's z (∥ c), which it is within 5° in micas (β ≈ 95°:
 //!   Deer, Howie & Zussman, An Introduction to the Rock-Forming Minerals, 2013).
 
-use super::generate::{normal, RockParams};
+use super::generate::{normal, Diagram, MineralMode, RockParams, MIN_FEATURE_PX};
+use crate::control::Part;
+use crate::error::{Error, Result};
 use crate::sampler::uniform;
 use nalgebra::{Matrix3, Vector3};
 use rand_pcg::Pcg64;
@@ -51,7 +53,7 @@ fn mean_area(p: &RockParams, s: f64) -> f64 {
 /// minerals of factor > 1 in a rock with laths and other equant minerals.
 pub fn protected(p: &RockParams) -> Vec<bool> {
     let laths = p.minerals.iter().any(|m| m.aspect > 1.0);
-    let big = |m: &super::generate::MineralMode| m.aspect == 1.0 && m.size > 1.0;
+    let big = |m: &MineralMode| m.aspect == 1.0 && m.size > 1.0;
     let others = p.minerals.iter().any(|m| m.aspect == 1.0 && !big(m));
     p.minerals.iter().map(|m| laths && others && big(m)).collect()
 }
@@ -146,3 +148,79 @@ pub fn sheet_spin(align: &Matrix3<f64>, drawn: f64) -> f64 {
         t + std::f64::consts::PI
     }
 }
+
+/// Checks mineral `m`'s size factor: in [[`MIN_SIZE`], [`MAX_SIZE`]], and an equant
+/// mineral's grains at least `min_um` across; `key` names the `sizes` table.
+pub(super) fn validate_size(m: &MineralMode, grain_size_um: f64, min_um: f64, key: &str) -> Result<()> {
+    if !(m.size.is_finite() && (MIN_SIZE..=MAX_SIZE).contains(&m.size)) {
+        return Err(Error::param(
+            format!("{key}.{}", m.name),
+            m.size,
+            format!("a size factor (× grain_size_um) must be in [{MIN_SIZE}, {MAX_SIZE}]"),
+        ));
+    }
+    if m.size < 1.0 && m.aspect == 1.0 && m.size * grain_size_um < min_um {
+        return Err(Error::param(
+            format!("{key}.{}", m.name),
+            m.size,
+            format!("its grains ({} µm) would span fewer than {MIN_FEATURE_PX} map pixels ({min_um} µm)", m.size * grain_size_um),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that the laths of a sized rock fit outside the grains they do not cross (at most
+/// `max` of the rest).
+pub(super) fn validate_cover(p: &RockParams, max: f64, key: &str) -> Result<()> {
+    let lath_mode: f64 = p.minerals.iter().filter(|m| m.aspect > 1.0).map(|m| m.mode).sum();
+    if is_sized(p) && lath_mode / open_fraction(p) > max {
+        return Err(Error::param(
+            key,
+            lath_mode / open_fraction(p),
+            format!("the laths would cover this fraction of the map outside the grains of size factor > 1 that they do not cross: at most {max}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Per-mineral sizes: the fit meets each cell's target within its tolerance overall, but a
+/// few large cells may stay short of theirs together. Up to [`CLASS_PASSES`] passes shift
+/// the weights of each mineral's cells by one amount, δ = (its target − its area) /
+/// (its cells × π) (dA/dw of a large round cell among small ones: its whole boundary,
+/// 2πR, at a seed distance of about R; an undershoot elsewhere), until every mineral's area on
+/// the coarse raster is within [`CLASS_TOLERANCE`] of the map of its target. (Its coarse
+/// labellings, a few per rock, are within the fit's work per seed.)
+pub(super) fn correct_classes(
+    seeds: &[[f64; 2]],
+    w: &mut [f64],
+    targets: &[f64],
+    class: &[usize],
+    l: f64,
+    fit_side: u32,
+    ctl: &Part,
+) -> Result<()> {
+    let k = class.iter().copied().max().map_or(0, |m| m + 1);
+    let (mut want, mut count) = (vec![0.0; k], vec![0.0; k]);
+    for (i, &c) in class.iter().enumerate() {
+        want[c] += targets[i];
+        count[c] += 1.0;
+    }
+    let h2 = (l / fit_side as f64).powi(2);
+    for _ in 0..CLASS_PASSES {
+        let ids = Diagram::new(seeds, w, l).label(fit_side, ctl, 0.0)?;
+        let mut got = vec![0.0; k];
+        for &id in &ids {
+            got[class[id as usize]] += h2;
+        }
+        if (0..k).all(|c| (want[c] - got[c]).abs() <= CLASS_TOLERANCE * l * l) {
+            break;
+        }
+        let shift: Vec<f64> =
+            (0..k).map(|c| if count[c] > 0.0 { (want[c] - got[c]) / (count[c] * std::f64::consts::PI) } else { 0.0 }).collect();
+        w.iter_mut().zip(class).for_each(|(w, &c)| *w += shift[c]);
+    }
+    Ok(())
+}
+
+const CLASS_PASSES: usize = 12;
+const CLASS_TOLERANCE: f64 = 0.003;

@@ -188,24 +188,7 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
                 format!("a grain's length / width must be in [1, {MAX_ASPECT}] (1: equant)"),
             ));
         }
-        if !(m.size.is_finite() && (fabric::MIN_SIZE..=fabric::MAX_SIZE).contains(&m.size)) {
-            return Err(Error::param(
-                format!("{}.{}", k("sizes"), m.name),
-                m.size,
-                format!("a size factor (× grain_size_um) must be in [{}, {}]", fabric::MIN_SIZE, fabric::MAX_SIZE),
-            ));
-        }
-        if m.size < 1.0 && !m.is_lath() && m.size * p.grain_size_um < MIN_FEATURE_PX * pixel_um {
-            return Err(Error::param(
-                format!("{}.{}", k("sizes"), m.name),
-                m.size,
-                format!(
-                    "its grains ({} µm) would span fewer than {MIN_FEATURE_PX} map pixels ({} µm)",
-                    m.size * p.grain_size_um,
-                    MIN_FEATURE_PX * pixel_um
-                ),
-            ));
-        }
+        fabric::validate_size(m, p.grain_size_um, MIN_FEATURE_PX * pixel_um, &k("sizes"))?;
         if m.is_lath() && m.size * p.grain_size_um * (std::f64::consts::FRAC_PI_4 / m.aspect).sqrt() < MIN_FEATURE_PX * pixel_um {
             return Err(Error::param(
                 format!("{}.{}", k("aspect"), m.name),
@@ -234,13 +217,7 @@ pub fn validate(p: &RockParams, side: u32, pixel_um: f64, key: &str) -> Result<(
             ),
         ));
     }
-    if fabric::is_sized(p) && lath_mode / fabric::open_fraction(p) > MAX_LATH_MODE {
-        return Err(Error::param(
-            k("sizes"),
-            lath_mode / fabric::open_fraction(p),
-            format!("the laths would cover this fraction of the map outside the grains of size factor > 1 that they do not cross: at most {MAX_LATH_MODE}"),
-        ));
-    }
+    fabric::validate_cover(p, MAX_LATH_MODE, &k("sizes"))?;
     if let Some(a) = p.lineation_deg {
         if !a.is_finite() {
             return Err(Error::param(k("lineation_deg"), a, "must be a finite angle in degrees"));
@@ -459,7 +436,7 @@ pub fn generate_with(p: &RockParams, side: u32, pixel_um: f64, key: &str, ctl: &
     let tolerance = if classes.is_some() { FIT_TOLERANCE_SIZED } else { FIT_TOLERANCE };
     let mut weights = fit_weights(&seeds, &targets, l, fit_side, tolerance, ctl)?;
     if let Some(c) = &classes {
-        correct_classes(&seeds, &mut weights, &targets, c, l, fit_side, ctl)?;
+        fabric::correct_classes(&seeds, &mut weights, &targets, c, l, fit_side, ctl)?;
     }
     let diagram = Diagram::new(&seeds, &weights, l);
     let mut ids = diagram.label(side, ctl, PIXEL)?;
@@ -768,40 +745,6 @@ fn fit_weights(seeds: &[[f64; 2]], targets: &[f64], l: f64, fit_side: u32, toler
     Ok(w)
 }
 
-/// Per-mineral sizes: the fit meets each cell's target within its tolerance overall, but a
-/// few large cells may stay short of theirs together. Up to [`CLASS_PASSES`] passes shift
-/// the weights of each mineral's cells by one amount, δ = (its target − its area) /
-/// (its cells × π) (dA/dw of a large round cell among small ones: its whole boundary,
-/// 2πR, at a seed distance of about R; an undershoot elsewhere), until every mineral's area on
-/// the coarse raster is within [`CLASS_TOLERANCE`] of the map of its target. (Its coarse
-/// labellings, a few per rock, are within the fit's work per seed.)
-fn correct_classes(seeds: &[[f64; 2]], w: &mut [f64], targets: &[f64], class: &[usize], l: f64, fit_side: u32, ctl: &Part) -> Result<()> {
-    let k = class.iter().copied().max().map_or(0, |m| m + 1);
-    let (mut want, mut count) = (vec![0.0; k], vec![0.0; k]);
-    for (i, &c) in class.iter().enumerate() {
-        want[c] += targets[i];
-        count[c] += 1.0;
-    }
-    let h2 = (l / fit_side as f64).powi(2);
-    for _ in 0..CLASS_PASSES {
-        let ids = Diagram::new(seeds, w, l).label(fit_side, ctl, 0.0)?;
-        let mut got = vec![0.0; k];
-        for &id in &ids {
-            got[class[id as usize]] += h2;
-        }
-        if (0..k).all(|c| (want[c] - got[c]).abs() <= CLASS_TOLERANCE * l * l) {
-            break;
-        }
-        let shift: Vec<f64> =
-            (0..k).map(|c| if count[c] > 0.0 { (want[c] - got[c]) / (count[c] * std::f64::consts::PI) } else { 0.0 }).collect();
-        w.iter_mut().zip(class).for_each(|(w, &c)| *w += shift[c]);
-    }
-    Ok(())
-}
-
-const CLASS_PASSES: usize = 12;
-const CLASS_TOLERANCE: f64 = 0.003;
-
 /// The areas' Jacobian in compressed rows (off-diagonal entries hᵢⱼ = Lᵢⱼ/(2dᵢⱼ) ≥ 0).
 struct Jacobian {
     diag: Vec<f64>,
@@ -901,7 +844,7 @@ impl Jacobian {
 }
 
 /// A power diagram of seeds in the square [−l/2, l/2]², with its seeds bucketed.
-struct Diagram<'a> {
+pub(super) struct Diagram<'a> {
     seeds: &'a [[f64; 2]],
     weights: Vec<f64>,
     l: f64,
@@ -917,7 +860,7 @@ struct Diagram<'a> {
 }
 
 impl<'a> Diagram<'a> {
-    fn new(seeds: &'a [[f64; 2]], weights: &[f64], l: f64) -> Diagram<'a> {
+    pub(super) fn new(seeds: &'a [[f64; 2]], weights: &[f64], l: f64) -> Diagram<'a> {
         let lo = weights.iter().copied().fold(f64::INFINITY, f64::min);
         let weights: Vec<f64> = weights.iter().map(|w| w - lo).collect();
         let nb = ((seeds.len() as f64).sqrt().floor() as usize).max(1);
@@ -1043,7 +986,7 @@ impl<'a> Diagram<'a> {
     /// in parallel, each tile of TILE² pixels trying only its candidates. Every pixel gets
     /// its exact least-power seed, whatever the tiling or the thread count.
     /// `ctl` is polled per band and advanced by `units_per_pixel` per pixel labelled.
-    fn label(&self, side: u32, ctl: &Part, units_per_pixel: f64) -> Result<Vec<u32>> {
+    pub(super) fn label(&self, side: u32, ctl: &Part, units_per_pixel: f64) -> Result<Vec<u32>> {
         let (n, h) = (side as usize, self.l / side as f64);
         let centre = |col: usize, row: usize| ((col as f64 + 0.5) * h - 0.5 * self.l, 0.5 * self.l - (row as f64 + 0.5) * h);
         let mut ids = vec![0u32; n * n];
