@@ -612,12 +612,15 @@ mod tests {
             ]
         );
         assert_eq!(mineral_names()[13], "penninite");
+        // Micrite: calcite's optics under the name of the fine calcite of limestones.
+        assert_eq!(mineral_names()[14], "micrite");
+        assert_eq!(lookup("micrite").unwrap().indices(SODIUM_D_NM).unwrap(), lookup("calcite").unwrap().indices(SODIUM_D_NM).unwrap());
         assert_eq!(isotropic_names(), ["air", "canada_balsam", "bk7", "soda_lime_glass"]);
         // The uniaxial minerals first, then every biaxial one of the registry's data.
-        assert_eq!(mineral_names().len(), 14 + biaxial_data::BIAXIAL.len());
+        assert_eq!(mineral_names().len(), 15 + biaxial_data::BIAXIAL.len());
         for (i, n) in mineral_names().into_iter().enumerate() {
             let m = lookup(n).unwrap();
-            assert_eq!(m.is_uniaxial(), i < 14, "{n}");
+            assert_eq!(m.is_uniaxial(), i < 15, "{n}");
             assert!(m.is_birefringent() && m.is_rock_phase());
         }
         for n in isotropic_names() {
