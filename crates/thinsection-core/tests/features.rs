@@ -20,7 +20,7 @@ use thinsection_core::spectrum::WavelengthGrid;
 
 fn rock(mineral: &str, grain_size_um: f64, seed: u64, features: Features) -> RockParams {
     RockParams {
-        minerals: vec![MineralMode { name: mineral.into(), mode: 1.0, twin: None, aspect: 1.0 }],
+        minerals: vec![MineralMode { name: mineral.into(), mode: 1.0, twin: None, aspect: 1.0, size: 1.0 }],
         grain_size_um,
         size_sigma: 0.2,
         seed,
@@ -310,9 +310,9 @@ fn a_thousand_featured_grains_generate_in_reasonable_time() {
     };
     let mut p = rock("quartz", 60.0, 9, all);
     p.minerals = vec![
-        MineralMode { name: "labradorite".into(), mode: 0.35, twin: None, aspect: 1.0 },
-        MineralMode { name: "orthoclase".into(), mode: 0.35, twin: None, aspect: 1.0 },
-        MineralMode { name: "quartz".into(), mode: 0.3, twin: None, aspect: 1.0 },
+        MineralMode { name: "labradorite".into(), mode: 0.35, twin: None, aspect: 1.0, size: 1.0 },
+        MineralMode { name: "orthoclase".into(), mode: 0.35, twin: None, aspect: 1.0, size: 1.0 },
+        MineralMode { name: "quartz".into(), mode: 0.3, twin: None, aspect: 1.0, size: 1.0 },
     ];
     let (side, px) = (1024, 1.7);
     let plain = RockParams { features: Box::default(), ..p.clone() };

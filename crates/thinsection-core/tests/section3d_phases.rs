@@ -20,7 +20,7 @@ fn grain(mineral: &str, euler: [f64; 3], id: u32) -> Grain {
 }
 
 fn two_phase(seed: u64, grain_size_um: f64, size_sigma: f64, pixel_um: f64) -> RockParams {
-    let m = |name: &str, mode: f64| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0 };
+    let m = |name: &str, mode: f64| MineralMode { name: name.into(), mode, twin: None, aspect: 1.0, size: 1.0 };
     RockParams {
         minerals: vec![m("corundum", 0.5), m("quartz", 0.5)],
         grain_size_um,
@@ -31,6 +31,7 @@ fn two_phase(seed: u64, grain_size_um: f64, size_sigma: f64, pixel_um: f64) -> R
         twin_fraction: 1.0,
         pixel_um: Some(pixel_um),
         lineation_deg: None,
+        features: Box::default(),
     }
 }
 

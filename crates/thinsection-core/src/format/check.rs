@@ -49,6 +49,7 @@ pub(super) enum Checked {
     /// A table of minerals and numbers (`rock.undulose`, `rock.subgrains`).
     Rates(Vec<(String, f64)>),
     Zoning(Vec<(String, crate::rock::features::Zoning)>),
+    Sizes(Vec<(String, f64)>),
     Phases(Vec<(String, String)>),
     F(f64),
     U(u64),
@@ -379,6 +380,7 @@ pub(super) fn check(key: &Key, path: &str, v: &Value, minerals: &[MineralSpec]) 
         Kind::Zoning => zoning(path, v, minerals).map(Checked::Zoning),
         Kind::Perthite => perthite(path, v, minerals).map(Checked::Rates),
         Kind::Sericite => sericite(path, v, minerals).map(Checked::Rates),
+        Kind::Sizes => sizes(path, v, minerals).map(Checked::Sizes),
         Kind::Phases => phase_minerals(path, v, minerals).map(Checked::Phases),
         Kind::Vector => {
             let xyz: Option<Vec<f64>> = match v {
@@ -648,6 +650,27 @@ fn zoning(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String
                 e => e,
             })?;
             Ok(z)
+        },
+        (|a: &str, b: &str| a == b, given_twice),
+    )
+}
+
+/// `rock.sizes`: minerals and their grains' size factors (× `grain_size_um`).
+pub(super) fn sizes(path: &str, v: &Value, minerals: &[MineralSpec]) -> Result<Vec<(String, f64)>> {
+    use crate::rock::fabric::{MAX_SIZE, MIN_SIZE};
+    mineral_table(
+        path,
+        v,
+        true,
+        "minerals and their grains' size factors (× grain_size_um), e.g. { labradorite = 8 }",
+        |key, name| rock_phase_name(key, &Value::Str(name.into()), minerals),
+        |key, a, _| match a.as_f64() {
+            Some(x) if x.is_finite() && (MIN_SIZE..=MAX_SIZE).contains(&x) => Ok(x),
+            _ => Err(key_err(
+                key,
+                Some(a),
+                format!("a size factor (× grain_size_um) must be a number in [{}, {}]", show_number(MIN_SIZE), show_number(MAX_SIZE)),
+            )),
         },
         (|a: &str, b: &str| a == b, given_twice),
     )

@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use super::schema;
 /// The generator's keys (not used by an imported map).
-pub(super) const GENERATOR_KEYS: [&str; 19] = [
+pub(super) const GENERATOR_KEYS: [&str; 20] = [
     "minerals",
     "sericite",
     "perthite",
@@ -24,6 +24,7 @@ pub(super) const GENERATOR_KEYS: [&str; 19] = [
     "zoning",
     "twins",
     "aspect",
+    "sizes",
     "lineation_deg",
     "twin_spacing_um",
     "twin_fraction",
@@ -37,8 +38,8 @@ pub(super) const GENERATOR_KEYS: [&str; 19] = [
 ];
 
 /// A `[rock]` table with its `preset`'s keys added where not given (`None`: it names no
-/// preset). A given `minerals` replaces the preset's, whose `twins` and `aspect` then
-/// keep only the minerals given.
+/// preset). A given `minerals` replaces the preset's, whose `twins`, `aspect` and `sizes`
+/// then keep only the minerals given.
 pub(super) fn with_preset(given: &Table) -> Result<Option<Table>> {
     let Some(v) = get(given, "preset") else { return Ok(None) };
     let key = schema::key_of("rock", "preset");
@@ -63,7 +64,7 @@ pub(super) fn with_preset(given: &Table) -> Result<Option<Table>> {
             continue;
         }
         let v = match (&v, &own_minerals) {
-            (Value::Table(per_mineral), Some(own)) if k == "twins" || k == "aspect" => {
+            (Value::Table(per_mineral), Some(own)) if k == "twins" || k == "aspect" || k == "sizes" => {
                 Value::Table(per_mineral.iter().filter(|(m, _)| own.contains(&m.to_lowercase())).cloned().collect())
             }
             _ => v,
@@ -115,6 +116,20 @@ pub(super) fn read_rock(
     if let Some((m, a)) = aspect.iter().find(|(m, _)| !minerals.iter().any(|(n, _)| n == m)) {
         return Err(key_err(format!("rock.aspect.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
     }
+    let sizes = match t.get("sizes")? {
+        Some(Checked::Sizes(a)) => a,
+        _ => Vec::new(),
+    };
+    if let Some((m, a)) = sizes.iter().find(|(m, _)| !minerals.iter().any(|(n, _)| n == m)) {
+        return Err(key_err(format!("rock.sizes.{m}"), Some(&Value::Float(*a)), format!("{m} is not one of rock.minerals")));
+    }
+    if !sizes.is_empty() && t.s("geometry")? == "volume" {
+        return Err(key_err(
+            "rock.sizes",
+            t.given("sizes"),
+            "is used only with rock.geometry = 'prisms' (the volume tessellation draws one size distribution)",
+        ));
+    }
     let lineation_deg = t.opt_f("lineation_deg")?;
     let features = read_features(t, &minerals)?;
     let texture = t.s("texture")?;
@@ -141,6 +156,7 @@ pub(super) fn read_rock(
         minerals,
         twins,
         aspect,
+        sizes,
         lineation_deg,
         features,
         twin_spacing_um: t.f("twin_spacing_um")?,
@@ -250,6 +266,7 @@ pub(super) fn read_imported_rock(
         minerals: Vec::new(),
         twins: Vec::new(),
         aspect: Vec::new(),
+        sizes: Vec::new(),
         lineation_deg: None,
         features: Default::default(),
         twin_spacing_um: t.f("twin_spacing_um")?,

@@ -80,6 +80,8 @@ pub enum Kind {
     Perthite,
     /// A table of feldspars and their altered (sericite) fractions.
     Sericite,
+    /// A table of minerals and their grains' size factors (× `grain_size_um`).
+    Sizes,
     /// A table of EBSD phase names and the minerals they are.
     Phases,
     /// Three finite numbers, not all zero: a direction [x, y, z].
@@ -222,6 +224,7 @@ pub const KEYS: &[Key] = &[
     key("rock", "minerals", Kind::Modes, "", Absent),
     Key { also: "each one of `minerals`", ..key("rock", "twins", Kind::Twins, "", Absent) },
     Key { also: "each one of `minerals`", ..key("rock", "aspect", Kind::Aspects, "", Absent) },
+    Key { also: "each one of `minerals`, `geometry = \"prisms\"`", ..key("rock", "sizes", Kind::Sizes, "", Absent) },
     key("rock", "lineation_deg", Kind::Angle, "degrees", Absent),
     Key { also: "each one of `minerals`; prisms only", ..key("rock", "undulose", Kind::Undulose, "degrees per mm", Absent) },
     Key { also: "each one of `minerals`; prisms only", ..key("rock", "subgrains", Kind::Subgrains, "degrees", Absent) },
@@ -472,6 +475,10 @@ impl Key {
                 interval(Lo::Ge(0.0), Hi::Le(crate::rock::features::MAX_PERTHITE_FRACTION))
             ),
             Kind::Sericite => "a table `{ feldspar = fraction, … }`, fractions in [0, 1]".into(),
+            Kind::Sizes => format!(
+                "a table `{{ mineral = factor, … }}`, factors in {}",
+                interval(Lo::Ge(crate::rock::fabric::MIN_SIZE), Hi::Le(crate::rock::fabric::MAX_SIZE))
+            ),
             Kind::Phases => "a table `{ phase = mineral, … }`".into(),
             Kind::Vector => "`[x, y, z]`, finite, not zero".into(),
             Kind::Point => "`[x, y]`, finite, inside the field".into(),
