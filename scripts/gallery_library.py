@@ -84,9 +84,10 @@ def page(names: list[str], bars: dict[str, float], total_s: float | None) -> str
         f"crossed polars (left) and plane-polarized light (right), stage at {STAGE_DEG:g}°, 256² pixels over the",
         "preset's field of view, the analytic estimator at 31 wavelengths. Each description and",
         "source is the registry's own: what a petrographer sees in the rock and what this model",
-        "leaves out. Every grain is a clean, unstrained, homogeneous crystal with straight",
-        "boundaries (undulose extinction, zoning, cleavage traces, inclusions and alteration are",
-        "not modelled here).",
+        "leaves out. The presets use none of the grain-internal features (undulose extinction,",
+        "subgrains, zoning, perthite, sericite: [rocks.md](rocks.md), which a scene adds to any",
+        "preset), so every grain here is a clean, unstrained, homogeneous crystal with straight",
+        "boundaries; cleavage traces and inclusions are not modelled.",
         "",
     ]
     if total_s is not None:

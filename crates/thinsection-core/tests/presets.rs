@@ -134,15 +134,28 @@ fn mica_flakes_lie_along_the_foliation_with_their_sheets_across_the_section() {
     // section plane, normal to the lineation (x): along y; and the garnets are not crossed.
     let (params, side, px) = preset("schist");
     let (labels, grains) = generate_with(&params, side, px, "rock", &Control::new()).unwrap();
+    // Within the sheet, b takes any direction: its vertical component is uniform in
+    // [−1, 1] over the flakes (cos of a uniform angle: mean 0, mean square 1/2), so the
+    // flakes' birefringences and colours differ.
     let mut flakes = 0;
+    let (mut sum, mut sum_sq) = (0.0, 0.0);
     for (i, g) in grains.iter().enumerate() {
         if g.parent as usize == i && (g.mineral == "muscovite" || g.mineral == "biotite") {
             let normal = bunge(g.euler_deg).transpose() * nalgebra::Vector3::z();
             assert!(normal.z.abs() < 1e-9 && normal.x.abs() < 1e-9, "{}: sheet normal {normal:?}", g.mineral);
+            let b = bunge(g.euler_deg).transpose() * nalgebra::Vector3::y();
+            sum += b.z;
+            sum_sq += b.z * b.z;
             flakes += 1;
         }
     }
     assert!(flakes > 50, "{flakes} flakes");
+    let (mean, mean_sq) = (sum / flakes as f64, sum_sq / flakes as f64);
+    let se = (0.5 / flakes as f64).sqrt();
+    assert!(
+        mean.abs() < 4.0 * se && (mean_sq - 0.5).abs() < 4.0 * (0.125 / flakes as f64).sqrt(),
+        "b's vertical component: mean {mean}, mean square {mean_sq}"
+    );
     // A garnet porphyroblast keeps the whole cell: its pixels form one convex-ish blob,
     // so its visible area matches its fitted share (the mode test), and no flake id lies
     // inside a garnet's bounding box interior surrounded by garnet on all four sides.

@@ -18,10 +18,12 @@
 //!   total modes of the protected and the other equant minerals). A rock whose factors
 //!   are all 1 is generated as before (its minerals by visible area).
 //! - **Sheet silicates as laths** (micas and chlorites with `aspect` > 1): a flake seen
-//!   edge-on in a section cut across the foliation, elongated along b with its sheet normal
-//!   in the section plane, so that the basal cleavage and the lath's length run together
-//!   and the flake shows its largest birefringence, as in a schist cut normal to its
-//!   foliation (with `lineation_deg`: every flake along the foliation's trace). The sheet
+//!   edge-on in a section cut across the foliation, its sheet normal in the section plane
+//!   and normal to the lath's length, so that the basal cleavage and the lath's length run
+//!   together, as in a schist cut normal to its foliation (with `lineation_deg`: every
+//!   flake along the foliation's trace); within the sheet, a and b take a uniform random
+//!   direction (a turn about the sheet normal), so that a flake's birefringence lies
+//!   between n_β − n_α and n_γ − n_α and the flakes differ in colour. The sheet
 //!   normal c* is taken as the frame's z (∥ c), which it is within 5° in micas (β ≈ 95°:
 //!   Deer, Howie & Zussman, An Introduction to the Rock-Forming Minerals, 2013).
 

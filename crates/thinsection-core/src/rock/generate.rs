@@ -664,8 +664,15 @@ fn place_laths(p: &RockParams, ids: &mut [u32], side: u32, h: f64, first: usize,
         ctl.advance(done);
         budget -= done;
         let along = Vector3::new(c, s, 0.0);
-        let spin = if sheet[m] { fabric::sheet_spin(&align(&elongation[m], &along), spin) } else { spin };
-        laths.push(Lath { centre, mineral: m, euler_deg: oriented(&elongation[m], &along, spin) });
+        let euler_deg = if sheet[m] {
+            // The sheet across the section (one of two spins, from the draw's half) and
+            // turned about its normal by twice the draw within its half: independent of it.
+            let t = fabric::sheet_spin(&align(&elongation[m], &along), spin);
+            flake(&elongation[m], &along, t, 2.0 * (spin % std::f64::consts::PI))
+        } else {
+            oriented(&elongation[m], &along, spin)
+        };
+        laths.push(Lath { centre, mineral: m, euler_deg });
     }
     ctl.advance(budget);
     Ok(laths)
@@ -1096,6 +1103,17 @@ pub fn fibre_orientation(r: &mut Pcg64, mu: &Vector3<f64>, d: &Vector3<f64>, kap
 pub(crate) fn oriented(d: &Vector3<f64>, u: &Vector3<f64>, spin: f64) -> [f64; 3] {
     // Crystal → specimen: Q = A(d → u) · R_d(spin); g = Qᵀ.
     let q = align(d, u) * nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(*d), spin).into_inner();
+    bunge_angles(&q.transpose())
+}
+
+/// A sheet silicate's flake: [`oriented`] by `spin` (which puts its sheet normal, crystal z,
+/// in the section plane), then turned by `psi` about that normal, so that the flake's trace
+/// stays along `u` while its a and b take any direction within the sheet, as in a foliation
+/// without a lineation of b.
+fn flake(d: &Vector3<f64>, u: &Vector3<f64>, spin: f64, psi: f64) -> [f64; 3] {
+    let q = align(d, u) * nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(*d), spin).into_inner();
+    let normal = nalgebra::Unit::new_normalize(q * Vector3::z());
+    let q = nalgebra::Rotation3::from_axis_angle(&normal, psi).into_inner() * q;
     bunge_angles(&q.transpose())
 }
 

@@ -295,9 +295,9 @@ pixel_um = 3"#,
         description: "A garnet-mica schist cut across its foliation: muscovite flakes and brown biotite flakes, all \
             parallel (east-west at stage 0), between granoblastic quartz in first-order greys, with large almandine \
             porphyroblasts, pale pink in plane light, black between crossed polars at every stage angle, that the \
-            micas do not cross; small ilmenite grains are opaque. Every flake is cut across its sheet at the same \
-            angle, so the muscovite shows one second-order colour (blue at stage 30) and all the flakes go extinct \
-            together along the polars (parallel extinction). Left out: inclusion trails in the garnets, the micas' \
+            micas do not cross; small ilmenite grains are opaque. Every flake is cut across its sheet and turned at \
+            random within it, so the muscovite shows second-order blues and magentas (at stage 30) and all the flakes \
+            go extinct together along the polars (parallel extinction). Left out: inclusion trails in the garnets, the micas' \
             wrapping around the porphyroblasts (the flakes stay straight), crenulation, mica cleavage traces.",
         source: "a garnet-mica schist of the amphibolite facies (Yardley, MacKenzie & Guilford, Atlas of Metamorphic \
             Rocks and their Textures, 1990; Passchier & Trouw 2005): quartz 45, muscovite 28, biotite 14, \
