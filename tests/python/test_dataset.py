@@ -205,6 +205,11 @@ def test_a_recipe_file(tmp_path, client, capsys):
         ("minerals = { quartzz = [0.5, 1] }\ntwins = {}", "the recipe makes a scene that is not valid"),
         ("thickness_um = [1, 1e9]", "the recipe makes a scene that is not valid"),
         ("film = [", "not valid TOML"),
+        ("[features.undulos]\nquartz = [0, 10]", "unknown feature 'undulos'; did you mean 'undulose'?"),
+        ("[features.undulose]\nquartz = [10, 0]", "features.undulose.quartz: LOW 10 is above HIGH 0"),
+        ("[features.sericite]\ncalcite = [0, 0.1]", "features.sericite.calcite: not one of the recipe's"),
+        ("[features.undulose]\nquartz = [0, 1000]", "the recipe makes a scene that is not valid"),
+        ("[features.sericite]\nquartz = [0, 0.5]", "the recipe makes a scene that is not valid"),
     ],
 )
 def test_bad_recipe_files_get_one_line(tmp_path, capsys, text, want):
@@ -257,3 +262,33 @@ def test_every_rock_preset_has_a_dataset_recipe_around_it(name):
     lo, hi = PRESETS[name].grain_size_um
     assert lo < preset.rock["grain_size_um"] < hi
     assert lo <= s["rock"]["grain_size_um"] <= hi
+
+
+FEATURES = """
+[features.undulose]
+quartz = [5, 40]
+[features.sericite]
+albite = [0.05, 0.3]
+[features.perthite]
+orthoclase = [0.1, 0.3]
+"""
+
+
+def test_a_recipe_draws_grain_features_within_its_ranges(tmp_path):
+    """The ``features`` ranges: each drawn value within its range, varying between samples,
+    drawn after everything else (every other key of the scene as without them)."""
+    f = tmp_path / "f.toml"
+    f.write_text(FEATURES, encoding="utf-8")
+    base = PRESETS["granite"]
+    recipe = load_recipe(f, base)
+    want = {"undulose": ("quartz", 5, 40), "sericite": ("albite", 0.05, 0.3), "perthite": ("orthoclase", 0.1, 0.3)}
+    drawn = {t: [] for t in want}
+    for i in range(6):
+        with_features, plain = sample_scene(recipe, 3, i).to_dict(), sample_scene(base, 3, i).to_dict()
+        for table, (mineral, lo, hi) in want.items():
+            v = with_features["rock"].pop(table)
+            assert set(v) == {mineral} and lo <= v[mineral] <= hi, (table, v)
+            drawn[table].append(v[mineral])
+        with_features["rock"].pop("perthite_period_um")  # the perthite's default period, shown with it
+        assert with_features == plain
+    assert all(len(set(v)) == 6 for v in drawn.values()), drawn

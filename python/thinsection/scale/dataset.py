@@ -59,6 +59,7 @@ from thinsection.scene import Scene
 
 __all__ = [
     "CAMERA_RANGES",
+    "FEATURE_TABLES",
     "MAX_COUNT",
     "PRESETS",
     "RUN_KEYS",
@@ -119,6 +120,11 @@ class Recipe:
     """``microscope.focus_um`` drawn uniformly from this range (volume rocks only); None: 0."""
     illumination_na: tuple[float, float] | None = None
     """``microscope.illumination_na`` drawn uniformly from this range (volume rocks only)."""
+    features: dict[str, dict[str, tuple[float, float]]] = dataclasses.field(default_factory=dict)
+    """Grain-internal features (prism rocks; docs/rocks.md), by :data:`FEATURE_TABLES` name
+    (the ``rock.`` table it draws): a mineral's value uniform in ``[LOW, HIGH]`` (undulose
+    in degrees per mm, subgrains in degrees, perthite and sericite as fractions), drawn after
+    everything else, so that a recipe without them draws the rocks it drew before."""
 
     @classmethod
     def of_preset(cls, preset: RockPreset) -> Recipe:
@@ -153,6 +159,10 @@ class Recipe:
             texture_axis=tuple(float(x) for x in r.get("texture_axis", (0.0, 0.0, 1.0))),
         )
 
+
+FEATURE_TABLES = ("undulose", "subgrains", "perthite", "sericite")
+"""The ``rock.`` feature tables a recipe's ``features`` may draw (their limits are the
+scene's: the recipe's ends are checked as scenes)."""
 
 CAMERA_RANGES: dict[str, tuple[str, Any]] = {
     # field: (how it is drawn, what it must be)
@@ -320,6 +330,11 @@ def sample_scene(recipe: Recipe, seed: int, index: int) -> Scene:
             doc["microscope"] = {**doc.get("microscope", {}), "na": drawn["na"]}
         if "illuminant" in drawn:
             doc["illuminant"] = {"name": drawn["illuminant"]}
+    for table in FEATURE_TABLES:  # drawn last: the rocks stay those of the recipe without them
+        ranges = recipe.features.get(table, {})
+        values = {m: round(float(rng.uniform(*ranges[m])), 4) for m in sorted(ranges)}
+        if values:
+            rock[table] = values
     return Scene(doc)
 
 
@@ -439,6 +454,8 @@ def load_recipe(path: str | os.PathLike, base: Recipe) -> Recipe:
             fields[key] = float(v)
         elif key == "camera":
             fields[key] = _check_camera_spec(where, v)
+        elif key == "features":
+            fields[key] = _check_features(where, v)
         elif key == "geometry":
             if v not in ("prisms", "volume"):
                 raise DatasetError(f'{where}: give "prisms" or "volume", got {v!r}')
@@ -458,8 +475,33 @@ def load_recipe(path: str | os.PathLike, base: Recipe) -> Recipe:
         for m in getattr(recipe, field):
             if m not in recipe.minerals:
                 raise DatasetError(f"{p}: {field}.{m}: not one of the recipe's minerals ({', '.join(recipe.minerals)})")
+    for table, ranges in recipe.features.items():
+        for m in ranges:
+            if m not in recipe.minerals:
+                raise DatasetError(
+                    f"{p}: features.{table}.{m}: not one of the recipe's minerals ({', '.join(recipe.minerals)})"
+                )
     check_recipe(recipe, str(p))
     return recipe
+
+
+def _check_features(where: str, v: Any) -> dict[str, dict[str, tuple[float, float]]]:
+    """A recipe's ``features`` table: ``{ undulose = { quartz = [0, 40] }, … }``."""
+    from thinsection import _core
+
+    if not isinstance(v, dict):
+        raise DatasetError(f"{where}: give a table of feature tables ({', '.join(FEATURE_TABLES)})")
+    out: dict[str, dict[str, tuple[float, float]]] = {}
+    for table, ranges in v.items():
+        if table not in FEATURE_TABLES:
+            raise DatasetError(
+                f"{where}: unknown feature '{table}'{_core.did_you_mean(table, list(FEATURE_TABLES))} "
+                f"(features: {', '.join(FEATURE_TABLES)})"
+            )
+        if not isinstance(ranges, dict) or not ranges:
+            raise DatasetError(f"{where}.{table}: give a table of minerals and ranges, e.g. {{ quartz = [0, 0.2] }}")
+        out[table] = {str(m): _pair(f"{where}.{table}.{m}", r, 0.0, math.inf, False) for m, r in ranges.items()}
+    return out
 
 
 def check_recipe(recipe: Recipe, origin: str) -> None:
@@ -470,7 +512,8 @@ def check_recipe(recipe: Recipe, origin: str) -> None:
         ranges = {f: (getattr(recipe, f)[i],) * 2 for f in _RANGES}
         ranges |= {f: (getattr(recipe, f)[i],) * 2 for f in _VOLUME_RANGES if getattr(recipe, f) is not None}
         weights = {m: (r[1], r[1]) for m, r in recipe.minerals.items()}
-        return dataclasses.replace(recipe, minerals=weights, fibre_probability=1.0, **ranges)
+        features = {t: {m: (r[i], r[i]) for m, r in rs.items()} for t, rs in recipe.features.items()}
+        return dataclasses.replace(recipe, minerals=weights, fibre_probability=1.0, features=features, **ranges)
 
     from thinsection.camera import camera_of
 
@@ -568,6 +611,9 @@ def _manifest(
     for key, default in (("geometry", "prisms"), ("focus_um", None), ("illumination_na", None)):
         if rec.get(key) == default:
             rec.pop(key, None)  # a prism recipe: the manifest as before volume rocks existed
+    for key, default in (("sizes", {}), ("lineation_deg", None), ("features", {})):
+        if rec.get(key) == default:
+            rec.pop(key, None)  # the manifest as before sized rocks and grain features existed
     m = {
         "format": FORMAT,
         "preset": preset,
