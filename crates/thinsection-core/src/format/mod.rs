@@ -15,6 +15,7 @@
 mod check;
 mod film;
 mod keys;
+mod mineral_tables;
 mod plates;
 mod rock;
 pub mod schema;
