@@ -296,6 +296,7 @@ fn every_registry_material_is_pinned_here() {
         .chain(N_D.iter().map(|(n, _, _)| *n))
         .chain(["canada_balsam", "air", "quartz_left"])
         .chain(["penninite"]) // its Δn(λ) and Michel-Lévy colours: tests/phases.rs
+        .chain(["micrite"]) // calcite's indices: micrite_has_the_indices_of_calcite
         .chain(thinsection_core::material::biaxial_data::BIAXIAL.iter().map(|e| e.name))
         .collect();
     for name in thinsection_core::material::mineral_names().into_iter().chain(thinsection_core::material::isotropic_names()) {
@@ -303,6 +304,14 @@ fn every_registry_material_is_pinned_here() {
     }
     // Isotropic media report one index twice.
     assert!(matches!(lookup("bk7").unwrap(), Material::Isotropic(_)));
+}
+
+/// Micrite is fine calcite: calcite's indices (Ghosh 1999, pinned above) at every wavelength.
+#[test]
+fn micrite_has_the_indices_of_calcite() {
+    for wl in [204.0, 404.656, 486.1, 589.3, 656.3, 1000.0, 2172.0] {
+        assert_eq!(indices("micrite", wl), indices("calcite", wl), "{wl} nm");
+    }
 }
 
 /// Left-handed quartz has quartz's indices (Ghosh 1999) everywhere; only its rotation differs.
