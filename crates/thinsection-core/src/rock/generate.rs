@@ -895,34 +895,38 @@ pub(super) struct Diagram<'a> {
     max_w: f64,
 }
 
+/// Seeds sorted into an nb × nb grid of buckets of side `b` by their horizontal position
+/// `xy` from the grid's corner (clamped into it): each bucket's first index into `ids`
+/// (`ids[start[k]..start[k + 1]]`, in increasing id) and its largest weight.
+pub(crate) fn bucket_seeds(xy: impl Iterator<Item = [f64; 2]>, weights: &[f64], nb: usize, b: f64) -> (Vec<usize>, Vec<u32>, Vec<f64>) {
+    let cell = |v: f64| ((v / b).floor() as isize).clamp(0, nb as isize - 1) as usize;
+    let keys: Vec<usize> = xy.map(|p| cell(p[1]) * nb + cell(p[0])).collect();
+    let mut count = vec![0usize; nb * nb + 1];
+    for &k in &keys {
+        count[k + 1] += 1;
+    }
+    for k in 0..nb * nb {
+        count[k + 1] += count[k];
+    }
+    let start = count.clone();
+    let mut fill = count;
+    let mut ids = vec![0u32; keys.len()];
+    let mut bucket_w = vec![0.0f64; nb * nb];
+    for (i, &k) in keys.iter().enumerate() {
+        ids[fill[k]] = i as u32;
+        fill[k] += 1;
+        bucket_w[k] = bucket_w[k].max(weights[i]);
+    }
+    (start, ids, bucket_w)
+}
+
 impl<'a> Diagram<'a> {
     pub(super) fn new(seeds: &'a [[f64; 2]], weights: &[f64], l: f64) -> Diagram<'a> {
         let lo = weights.iter().copied().fold(f64::INFINITY, f64::min);
         let weights: Vec<f64> = weights.iter().map(|w| w - lo).collect();
         let nb = ((seeds.len() as f64).sqrt().floor() as usize).max(1);
         let b = l / nb as f64;
-        let bucket = |s: &[f64; 2]| {
-            let i = (((s[0] + 0.5 * l) / b).floor() as isize).clamp(0, nb as isize - 1) as usize;
-            let j = (((s[1] + 0.5 * l) / b).floor() as isize).clamp(0, nb as isize - 1) as usize;
-            j * nb + i
-        };
-        let mut count = vec![0usize; nb * nb + 1];
-        for s in seeds {
-            count[bucket(s) + 1] += 1;
-        }
-        for k in 0..nb * nb {
-            count[k + 1] += count[k];
-        }
-        let start = count.clone();
-        let mut fill = count;
-        let mut ids = vec![0u32; seeds.len()];
-        let mut bucket_w = vec![0.0f64; nb * nb];
-        for (i, s) in seeds.iter().enumerate() {
-            let k = bucket(s);
-            ids[fill[k]] = i as u32;
-            fill[k] += 1;
-            bucket_w[k] = bucket_w[k].max(weights[i]);
-        }
+        let (start, ids, bucket_w) = bucket_seeds(seeds.iter().map(|s| [s[0] + 0.5 * l, s[1] + 0.5 * l]), &weights, nb, b);
         let max_w = weights.iter().copied().fold(0.0, f64::max);
         Diagram { seeds, weights, l, nb, b, start, ids, bucket_w, max_w }
     }

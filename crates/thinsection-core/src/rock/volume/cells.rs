@@ -36,28 +36,7 @@ impl Cells {
         let nb = ((seeds.len() as f64).sqrt().floor() as usize).clamp(1, 4096);
         let l = 2.0 * half;
         let b = l / nb as f64;
-        let bucket = |s: &V3| {
-            let i = (((s.x + half) / b).floor() as isize).clamp(0, nb as isize - 1) as usize;
-            let j = (((s.y + half) / b).floor() as isize).clamp(0, nb as isize - 1) as usize;
-            j * nb + i
-        };
-        let mut count = vec![0usize; nb * nb + 1];
-        for s in &seeds {
-            count[bucket(s) + 1] += 1;
-        }
-        for k in 0..nb * nb {
-            count[k + 1] += count[k];
-        }
-        let start = count.clone();
-        let mut fill = count;
-        let mut ids = vec![0u32; seeds.len()];
-        let mut bucket_w = vec![0.0f64; nb * nb];
-        for (i, s) in seeds.iter().enumerate() {
-            let k = bucket(s);
-            ids[fill[k]] = i as u32;
-            fill[k] += 1;
-            bucket_w[k] = bucket_w[k].max(weights[i]);
-        }
+        let (start, ids, bucket_w) = crate::rock::generate::bucket_seeds(seeds.iter().map(|s| [s.x + half, s.y + half]), &weights, nb, b);
         let max_w = weights.iter().copied().fold(0.0, f64::max);
         Cells { seeds, weights, half, nb, b, start, ids, bucket_w, max_w }
     }
